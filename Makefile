@@ -1,0 +1,30 @@
+# Quick start:  make run   (the full RobEcolo cascade)   |   make test
+PYTHON ?= python3
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+OUT    ?= results
+
+.PHONY: venv run quick test bench clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[test]"
+	touch $@
+
+venv: $(VENV)/.installed
+
+run: venv
+	$(PY) -m robecolo_nlp run --out $(OUT)
+
+quick: venv
+	$(PY) -m robecolo_nlp run --quick --out $(OUT)/quick
+
+test: venv
+	$(PY) -m pytest
+
+bench: venv
+	$(PY) benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

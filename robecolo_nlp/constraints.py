@@ -1,0 +1,142 @@
+"""Constraints C1-C5 of the link-length problem at end-effector positions.
+
+``evaluate`` returns, for every constraint family, a list of *margins*:
+dimensionless expressions that are >= 0 where the constraint holds.  The same
+code gives NumPy arrays over a grid (verification map) and CasADi expressions
+(the NLP), so the optimiser and the judge cannot disagree on the model.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import camera as cam_model
+from .backend import ops
+from .kinematics import posture, sin_xi, type1_sines
+
+#: order in which a failing point is attributed to a constraint (map colours)
+FAMILIES = ("reach", "type1", "C1", "C2", "C5", "C3", "C4")
+
+DESCRIPTIONS = {
+    "reach": "end-effector out of reach of a leg",
+    "type1": "too close to a Type-1 (serial) singularity",
+    "C1": "Type-2 singularity / other assembly branch",
+    "C2": "singularity of the leg-observing controller",
+    "C5": "sin(xi) below its minimum",
+    "C3": "end-effector or a leg outside the image",
+    "C4": "end-effector error from pixel noise too large",
+}
+
+#: C2 declares the controller singular when the smallest singular value of
+#: its line-intersection matrix N falls below this (docs/MODEL.md, C2)
+C2_SIGMA_MIN = 1e-3
+
+
+@dataclass(frozen=True)
+class ModelParameters:
+    """Everything in the spec that the constraint formulas need, as numbers."""
+
+    working_mode: tuple
+    assembly_sign: int
+    distal_radius: float
+    leg_axis_height: float
+    intrinsics: cam_model.Intrinsics
+    outline_sides: int
+    noise_px: float
+    max_error: float
+    controller: str
+    sin_xi_min: float
+    type1_sin_min: float
+
+    @classmethod
+    def from_spec(cls, spec):
+        r, q = spec.robot, spec.requirements
+        return cls(
+            working_mode=r.mode_signs, assembly_sign=r.assembly_sign,
+            distal_radius=0.5 * r.distal_diameter_m, leg_axis_height=r.leg_axis_height_m,
+            intrinsics=spec.camera.intrinsics, outline_sides=spec.camera.outline_polygon_sides,
+            noise_px=q.pixel_noise_px, max_error=q.max_position_error_m,
+            controller=q.controller, sin_xi_min=q.sin_xi_min, type1_sin_min=q.type1_sin_min,
+        )
+
+
+def leg_edges(params: ModelParameters, design_values, x, y):
+    """NumPy: frame edges crossed by each leg's image line, and where valid."""
+    l0, l1, l2, pose = design_values
+    p = posture(x, y, l0, l1, l2, params.working_mode)
+    e1a, e1b, ok1 = cam_model.frame_edges_crossed(pose, params.intrinsics, p.b1x, p.b1y, p.x, p.y)
+    e2a, e2b, ok2 = cam_model.frame_edges_crossed(pose, params.intrinsics, p.b2x, p.b2y, p.x, p.y)
+    return (e1a, e1b), (e2a, e2b), ok1 & ok2
+
+
+def evaluate(params: ModelParameters, design_values, x, y, edges=None):
+    """Margins of every constraint family at end-effector position(s) (x, y).
+
+    ``design_values`` = (l0, l1, l2, Pose).  ``edges`` = ((e1a, e1b), (e2a, e2b))
+    fixes the frame edges used by the case-B model (needed for CasADi; in NumPy
+    they are found when omitted).  Returns ``{family: [margin, ...]}`` plus the
+    raw ``error_m`` (worst end-effector error) and ``sin_xi``.
+    """
+    l0, l1, l2, pose = design_values
+    xp = ops(x, y, l0, l1, l2, *pose.as_tuple())
+    intr = params.intrinsics
+    s_a = params.assembly_sign
+    p = posture(x, y, l0, l1, l2, params.working_mode)
+    sx = sin_xi(p)
+    t1, t2 = type1_sines(p, params.working_mode)
+
+    out = {
+        "reach": [p.reach1, p.reach2],
+        "type1": [t1 - params.type1_sin_min, t2 - params.type1_sin_min],
+        "C1": [s_a * sx],
+        "C5": [s_a * sx - params.sin_xi_min],
+    }
+    # singular values of N = [n1^T; n2^T] (unit rows) are sqrt(1 +- cos xi)
+    cos_xi = p.u1x * p.u2x + p.u1y * p.u2y
+    sigma_min_sq = 1.0 - xp.fabs(cos_xi)
+    out["C2"] = [sigma_min_sq - C2_SIGMA_MIN ** 2]
+
+    # C3: end-effector and both legs inside the image (margins in image widths)
+    points = [(p.x, p.y, params.leg_axis_height)]
+    for bx, by in ((p.b1x, p.b1y), (p.b2x, p.b2y)):
+        points += cam_model.cylinder_outline_points(
+            bx, by, p.x, p.y, params.distal_radius, params.outline_sides,
+            params.leg_axis_height)
+    scale = 1.0 / max(intr.width_px, intr.height_px)
+    out["C3"] = [m * scale for m in cam_model.image_margins(pose, intr, points)]
+    depth = cam_model.to_camera(pose, x, y, 0.0)[2]
+    out["C3"].append(depth - 0.05)  # in front of the camera, 5 cm at least
+
+    # C4: worst end-effector error from +-noise pixel shifts
+    if params.controller == "B":
+        if edges is None:
+            e1, e2, valid = leg_edges(params, design_values, x, y)
+        else:
+            (e1, e2), valid = edges, None
+        err2 = cam_model.case_b_error_squares(pose, intr, p, e1, e2, params.noise_px)
+    else:
+        valid = None
+        err2 = cam_model.case_a_error_squares(pose, intr, x, y, params.noise_px)
+    emax2 = params.max_error ** 2
+    out["C4"] = [1.0 - e2 / emax2 for e2 in err2]
+    if not xp.symbolic:
+        import numpy as np
+
+        worst = np.sqrt(np.max(np.stack(np.broadcast_arrays(*err2)), axis=0))
+        if valid is not None:
+            worst = np.where(valid, worst, np.inf)
+            out["C4"] = [np.where(valid, m, -np.inf) for m in out["C4"]]
+        out["error_m"] = worst
+    out["sin_xi"] = sx
+    return out
+
+
+def worst_margins(margins):
+    """NumPy: the smallest margin of each family (NaN counts as violated)."""
+    import numpy as np
+
+    worst = {}
+    for fam in FAMILIES:
+        stack = np.stack(np.broadcast_arrays(*margins[fam]))
+        stack = np.where(np.isnan(stack), -np.inf, stack)
+        worst[fam] = stack.min(axis=0)
+    return worst

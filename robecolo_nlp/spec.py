@@ -1,0 +1,347 @@
+"""The problem specification: TOML file -> validated, frozen dataclasses.
+
+Every value is checked where it is read; a wrong type, a missing or unknown
+key, or a physically meaningless value raises ``SpecError`` naming the field
+(``section.key``) and what is allowed.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from .camera import Intrinsics, Pose
+from .errors import SpecError
+from .kinematics import ASSEMBLY_MODES, WORKING_MODES
+
+DEFAULT_SPEC_PATH = Path(__file__).resolve().parent.parent / "problems" / "robecolo.toml"
+
+FOOTPRINTS = ("paper_half_span", "pentagon", "bounding_box")
+CONTROLLERS = ("A", "B")
+
+
+# --------------------------------------------------------------------------
+# reading helpers
+# --------------------------------------------------------------------------
+
+class _Table:
+    """A TOML table being consumed; leftover keys are reported as unknown."""
+
+    def __init__(self, data, path):
+        if not isinstance(data, dict):
+            raise SpecError(f"{path or 'spec'}: expected a table, got {type(data).__name__}")
+        self.data = dict(data)
+        self.path = path
+        self.seen = set()
+
+    def _name(self, key):
+        return f"{self.path}.{key}" if self.path else key
+
+    def raw(self, key, default=KeyError):
+        self.seen.add(key)
+        if key not in self.data:
+            if default is KeyError:
+                raise SpecError(f"{self._name(key)}: missing (required)")
+            return default
+        return self.data[key]
+
+    def table(self, key, default=KeyError):
+        value = self.raw(key, default)
+        return _Table(value if value is not None else {}, self._name(key))
+
+    def number(self, key, default=KeyError, *, low=None, high=None,
+               low_open=False, unit=""):
+        value = self.raw(key, default)
+        name = self._name(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SpecError(f"{name}: expected a number{_unit(unit)}, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise SpecError(f"{name}: must be finite, got {value!r}")
+        if low is not None and (value < low or (low_open and value <= low)):
+            rel = ">" if low_open else ">="
+            raise SpecError(f"{name}: must be {rel} {low}{_unit(unit)}, got {value!r}")
+        if high is not None and value > high:
+            raise SpecError(f"{name}: must be <= {high}{_unit(unit)}, got {value!r}")
+        return value
+
+    def integer(self, key, default=KeyError, *, low=None, high=None):
+        value = self.raw(key, default)
+        name = self._name(key)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SpecError(f"{name}: expected an integer, got {value!r}")
+        if low is not None and value < low:
+            raise SpecError(f"{name}: must be >= {low}, got {value!r}")
+        if high is not None and value > high:
+            raise SpecError(f"{name}: must be <= {high}, got {value!r}")
+        return value
+
+    def choice(self, key, allowed, default=KeyError):
+        value = self.raw(key, default)
+        if value not in allowed:
+            raise SpecError(f"{self._name(key)}: {value!r} is not allowed; "
+                            f"choose one of {', '.join(map(repr, allowed))}")
+        return value
+
+    def boolean(self, key, default=KeyError):
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise SpecError(f"{self._name(key)}: expected true or false, got {value!r}")
+        return value
+
+    def number_list(self, key, length, default=KeyError, **kw):
+        value = self.raw(key, default)
+        name = self._name(key)
+        if not isinstance(value, list) or len(value) != length:
+            raise SpecError(f"{name}: expected a list of {length} numbers, got {value!r}")
+        sub = _Table({str(i): v for i, v in enumerate(value)}, name)
+        return tuple(sub.number(str(i), **kw) for i in range(length))
+
+    def done(self):
+        unknown = sorted(set(self.data) - self.seen)
+        if unknown:
+            allowed = ", ".join(sorted(self.seen))
+            raise SpecError(f"{self.path or 'spec'}: unknown key(s) {', '.join(unknown)}; "
+                            f"allowed keys are: {allowed}")
+
+
+def _unit(unit):
+    return f" ({unit})" if unit else ""
+
+
+# --------------------------------------------------------------------------
+# dataclasses
+# --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RobotSpec:
+    working_mode: str = "outer"
+    assembly_mode: str = "up"
+    distal_diameter_m: float = 0.08
+    leg_axis_height_m: float = 0.0
+
+    @property
+    def mode_signs(self):
+        return WORKING_MODES[self.working_mode]
+
+    @property
+    def assembly_sign(self):
+        return ASSEMBLY_MODES[self.assembly_mode]
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    width_px: int = 1920
+    height_px: int = 1200
+    focal_length_m: float = 0.008
+    pixel_pitch_m: float = 7.698e-6
+    outline_polygon_sides: int = 8
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return Intrinsics(self.width_px, self.height_px,
+                          self.focal_length_m / self.pixel_pitch_m)
+
+    @property
+    def field_of_view_deg(self):
+        f = self.focal_length_m / self.pixel_pitch_m
+        return (2 * math.degrees(math.atan(0.5 * self.width_px / f)),
+                2 * math.degrees(math.atan(0.5 * self.height_px / f)))
+
+    def with_vertical_fov(self, fov_deg):
+        """Same sensor and lens, pixel pitch changed to give this vertical field."""
+        f_px = 0.5 * self.height_px / math.tan(math.radians(fov_deg) / 2)
+        return replace(self, pixel_pitch_m=self.focal_length_m / f_px)
+
+
+@dataclass(frozen=True)
+class Requirements:
+    workspace_width_m: float = 0.8
+    workspace_height_m: float = 0.2
+    pixel_noise_px: float = 0.1
+    max_position_error_m: float = 0.0005
+    controller: str = "B"
+    sin_xi_min: float = 0.1
+    type1_sin_min: float = 0.05
+    loads_N: tuple = ((20.0, 0.0, 0.0), (0.0, 20.0, 0.0))
+    u_max_m: float = 0.0002
+
+
+@dataclass(frozen=True)
+class LengthDesign:
+    """Decision of the link-length problem: lengths (m) and camera pose."""
+
+    l0: float
+    l1: float
+    l2: float
+    camera: Pose
+
+    def to_dict(self):
+        c = self.camera
+        return {"l0": self.l0, "l1": self.l1, "l2": self.l2,
+                "camera": {"xc": c.xc, "yc": c.yc, "zc": c.zc,
+                           "phi": c.phi, "theta": c.theta, "psi": c.psi}}
+
+    @classmethod
+    def from_dict(cls, data, path="design"):
+        t = _Table(data, path)
+        lengths = {k: t.number(k, low=0.0, low_open=True, unit="m") for k in ("l0", "l1", "l2")}
+        cam = t.table("camera")
+        pose = Pose(cam.number("xc", unit="m"), cam.number("yc", unit="m"),
+                    cam.number("zc", low=0.0, low_open=True, unit="m"),
+                    cam.number("phi", unit="rad"), cam.number("theta", unit="rad"),
+                    cam.number("psi", unit="rad"))
+        cam.done()
+        t.done()
+        return cls(camera=pose, **lengths)
+
+    def as_vector(self):
+        return [self.l0, self.l1, self.l2, *self.camera.as_tuple()]
+
+    @classmethod
+    def from_vector(cls, v):
+        v = [float(x) for x in v]
+        return cls(v[0], v[1], v[2], Pose(*v[3:9]))
+
+
+DESIGN_VARIABLES = ("l0", "l1", "l2", "xc", "yc", "zc", "phi", "theta", "psi")
+
+
+@dataclass(frozen=True)
+class LengthProblemSpec:
+    footprint: str = "paper_half_span"
+    sampling: tuple = (9, 3)
+    max_refinements: int = 3
+    verify_step_m: float = 0.002
+    lower: tuple = (0.02, 0.05, 0.05, -0.5, -0.5, 0.2, -math.pi, math.pi / 2, -math.pi)
+    upper: tuple = (1.0, 1.0, 1.5, 0.5, 1.5, 3.0, math.pi, 3 * math.pi / 2, math.pi)
+    starts: tuple = ()
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    robot: RobotSpec
+    camera: CameraSpec
+    requirements: Requirements
+    reference_design: LengthDesign
+    length_problem: LengthProblemSpec
+    source: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------
+# parsing
+# --------------------------------------------------------------------------
+
+def _parse_robot(t: _Table) -> RobotSpec:
+    r = RobotSpec(
+        working_mode=t.choice("working_mode", tuple(WORKING_MODES), "outer"),
+        assembly_mode=t.choice("assembly_mode", tuple(ASSEMBLY_MODES), "up"),
+        distal_diameter_m=t.number("distal_diameter_m", low=0.0, low_open=True, unit="m"),
+        leg_axis_height_m=t.number("leg_axis_height_m", 0.0, unit="m"),
+    )
+    t.done()
+    return r
+
+
+def _parse_camera(t: _Table) -> CameraSpec:
+    c = CameraSpec(
+        width_px=t.integer("width_px", low=1),
+        height_px=t.integer("height_px", low=1),
+        focal_length_m=t.number("focal_length_m", low=0.0, low_open=True, unit="m"),
+        pixel_pitch_m=t.number("pixel_pitch_m", low=0.0, low_open=True, unit="m"),
+        outline_polygon_sides=t.integer("outline_polygon_sides", 8, low=3, high=64),
+    )
+    t.done()
+    return c
+
+
+def _parse_requirements(t: _Table) -> Requirements:
+    loads = t.table("loads_N")
+    f1 = loads.number_list("f1", 3)
+    f2 = loads.number_list("f2", 3)
+    loads.done()
+    r = Requirements(
+        workspace_width_m=t.number("workspace_width_m", low=0.0, low_open=True, unit="m"),
+        workspace_height_m=t.number("workspace_height_m", low=0.0, low_open=True, unit="m"),
+        pixel_noise_px=t.number("pixel_noise_px", low=0.0, low_open=True, unit="px"),
+        max_position_error_m=t.number("max_position_error_m", low=0.0, low_open=True, unit="m"),
+        controller=t.choice("controller", CONTROLLERS, "B"),
+        sin_xi_min=t.number("sin_xi_min", low=0.0, low_open=True, high=1.0),
+        type1_sin_min=t.number("type1_sin_min", 0.05, low=0.0, high=1.0),
+        loads_N=(f1, f2),
+        u_max_m=t.number("u_max_m", low=0.0, low_open=True, unit="m"),
+    )
+    t.done()
+    return r
+
+
+def _parse_length_problem(t: _Table) -> LengthProblemSpec:
+    sampling = t.raw("sampling", [9, 3])
+    if (not isinstance(sampling, list) or len(sampling) != 2
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 2 for s in sampling)):
+        raise SpecError(f"{t._name('sampling')}: expected two integers >= 2 "
+                        f"(points along x and y), got {sampling!r}")
+    bounds = t.table("bounds", {})
+    lower, upper = list(LengthProblemSpec.lower), list(LengthProblemSpec.upper)
+    for i, name in enumerate(DESIGN_VARIABLES):
+        if name in bounds.data:
+            lo, hi = bounds.number_list(name, 2)
+            if lo > hi:
+                raise SpecError(f"{bounds._name(name)}: lower bound {lo} exceeds upper bound {hi}")
+            lower[i], upper[i] = lo, hi
+        else:
+            bounds.seen.add(name)
+    bounds.done()
+    for i in range(3):
+        if lower[i] <= 0:
+            raise SpecError(f"{bounds._name(DESIGN_VARIABLES[i])}: lengths must stay > 0, "
+                            f"got lower bound {lower[i]}")
+    starts_raw = t.raw("starts", [])
+    if not isinstance(starts_raw, list):
+        raise SpecError(f"{t._name('starts')}: expected a list of design tables")
+    starts = tuple(LengthDesign.from_dict(s, f"{t._name('starts')}[{i}]")
+                   for i, s in enumerate(starts_raw))
+    p = LengthProblemSpec(
+        footprint=t.choice("footprint", FOOTPRINTS, "paper_half_span"),
+        sampling=tuple(sampling),
+        max_refinements=t.integer("max_refinements", 3, low=0, high=20),
+        verify_step_m=t.number("verify_step_m", 0.002, low=0.0, low_open=True, high=0.05, unit="m"),
+        lower=tuple(lower), upper=tuple(upper), starts=starts,
+    )
+    t.done()
+    return p
+
+
+def parse_spec(data: dict, source: str = "") -> Spec:
+    top = _Table(data, "")
+    name = top.raw("name", "unnamed")
+    if not isinstance(name, str):
+        raise SpecError(f"name: expected a string, got {name!r}")
+    robot = _parse_robot(top.table("robot"))
+    camera = _parse_camera(top.table("camera"))
+    req = _parse_requirements(top.table("requirements"))
+    ref = LengthDesign.from_dict(top.raw("reference_design"), "reference_design")
+    lp = _parse_length_problem(top.table("length_problem", {}))
+    # later stages (topology, Monte Carlo) own their tables; keep them raw here
+    extra = {}
+    for key in ("material", "topology", "montecarlo"):
+        if key in top.data:
+            extra[key] = top.raw(key)
+    top.done()
+    return Spec(name=name, robot=robot, camera=camera, requirements=req,
+                reference_design=ref, length_problem=lp, source=source, extra=extra)
+
+
+def load_spec(path=None) -> Spec:
+    path = Path(path) if path else DEFAULT_SPEC_PATH
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise SpecError(f"spec file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+    return parse_spec(data, str(path))
