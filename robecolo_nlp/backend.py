@@ -22,6 +22,9 @@ class _NumpyOps:
     fabs = staticmethod(np.abs)
     fmax = staticmethod(np.maximum)
     fmin = staticmethod(np.minimum)
+    tanh = staticmethod(np.tanh)
+    exp = staticmethod(np.exp)
+    log = staticmethod(np.log)
     symbolic = False
 
     @staticmethod
@@ -37,6 +40,9 @@ class _CasadiOps:
     fabs = staticmethod(ca.fabs)
     fmax = staticmethod(ca.fmax)
     fmin = staticmethod(ca.fmin)
+    tanh = staticmethod(ca.tanh)
+    exp = staticmethod(ca.exp)
+    log = staticmethod(ca.log)
     symbolic = True
 
     @staticmethod

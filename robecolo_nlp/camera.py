@@ -12,9 +12,6 @@ from dataclasses import dataclass
 
 from .backend import cross, dot, ops
 
-#: image-frame edges, in the order used by ``EDGE_*`` codes
-EDGE_LEFT, EDGE_RIGHT, EDGE_TOP, EDGE_BOTTOM = 0, 1, 2, 3
-
 
 @dataclass(frozen=True)
 class Pose:
@@ -31,6 +28,43 @@ class Pose:
 
     def as_tuple(self):
         return (self.xc, self.yc, self.zc, self.phi, self.theta, self.psi)
+
+    def rotation(self):
+        return rotation_zyz(self.phi, self.theta, self.psi)
+
+    def to_chart(self):
+        """The same pose in the downward-regular chart used by the NLP."""
+        tx, ty, yaw = tilt_from_matrix(self.rotation())
+        return ChartPose(self.xc, self.yc, self.zc, tx, ty, yaw)
+
+
+@dataclass(frozen=True)
+class ChartPose:
+    """Camera pose in a chart that is regular for a downward-looking camera.
+
+    R = Rx(tilt_x) Ry(pi + tilt_y) Rz(yaw): (0, 0, 0) looks straight down like
+    the paper's ZYZ (0, pi, 0).  ZYZ angles are singular exactly there (only
+    phi - psi is defined at theta = pi, and a small tilt in a new direction
+    needs a large jump of phi), which stalls Newton-type solvers; this chart
+    is singular only at a 90 deg tilt.  Results are reported in ZYZ.
+    """
+
+    xc: object
+    yc: object
+    zc: object
+    tilt_x: object
+    tilt_y: object
+    yaw: object
+
+    def as_tuple(self):
+        return (self.xc, self.yc, self.zc, self.tilt_x, self.tilt_y, self.yaw)
+
+    def rotation(self):
+        return rotation_chart(self.tilt_x, self.tilt_y, self.yaw)
+
+    def to_zyz(self) -> Pose:
+        phi, theta, psi = zyz_from_matrix(self.rotation())
+        return Pose(float(self.xc), float(self.yc), float(self.zc), phi, theta, psi)
 
 
 @dataclass(frozen=True)
@@ -63,9 +97,52 @@ def rotation_zyz(phi, theta, psi):
     )
 
 
-def to_camera(pose: Pose, x, y, z=0.0):
+def _matmul(a, b):
+    return tuple(tuple(sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3))
+                 for i in range(3))
+
+
+def rotation_chart(tilt_x, tilt_y, yaw):
+    """Rx(tilt_x) Ry(pi + tilt_y) Rz(yaw) as a nested tuple."""
+    xp = ops(tilt_x, tilt_y, yaw)
+    ca_, sa = xp.cos(tilt_x), xp.sin(tilt_x)
+    cb, sb = -xp.cos(tilt_y), -xp.sin(tilt_y)  # cos, sin of pi + tilt_y
+    cc, sc = xp.cos(yaw), xp.sin(yaw)
+    rx = ((1.0, 0.0, 0.0), (0.0, ca_, -sa), (0.0, sa, ca_))
+    ry = ((cb, 0.0, sb), (0.0, 1.0, 0.0), (-sb, 0.0, cb))
+    rz = ((cc, -sc, 0.0), (sc, cc, 0.0), (0.0, 0.0, 1.0))
+    return _matmul(_matmul(rx, ry), rz)
+
+
+def zyz_from_matrix(r):
+    """ZYZ angles (phi, theta, psi) of a numeric rotation; psi = 0 at theta = 0, pi."""
+    import math
+
+    r = [[float(v) for v in row] for row in r]
+    s_theta = math.hypot(r[2][0], r[2][1])
+    theta = math.atan2(s_theta, r[2][2])
+    if s_theta > 1e-9:
+        return math.atan2(r[1][2], r[0][2]), theta, math.atan2(r[2][1], -r[2][0])
+    if r[2][2] > 0:  # R = Rz(phi + psi)
+        return math.atan2(r[1][0], r[0][0]), theta, 0.0
+    return math.atan2(-r[1][0], -r[0][0]), theta, 0.0  # R = Rz(phi) Ry(pi)
+
+
+def tilt_from_matrix(r):
+    """Chart angles (tilt_x, tilt_y, yaw) of a numeric rotation (branch near down)."""
+    import math
+
+    r = [[float(v) for v in row] for row in r]
+    tilt_y = -math.asin(max(-1.0, min(1.0, r[0][2])))
+    cb = -math.cos(tilt_y)
+    tilt_x = math.atan2(-r[1][2] / cb, r[2][2] / cb)
+    yaw = math.atan2(-r[0][1] / cb, r[0][0] / cb)
+    return tilt_x, tilt_y, yaw
+
+
+def to_camera(pose, x, y, z=0.0):
     """Camera-frame coordinates (Xc, Yc, Zc) of a world point."""
-    r = rotation_zyz(pose.phi, pose.theta, pose.psi)
+    r = pose.rotation()
     dx, dy, dz = x - pose.xc, y - pose.yc, z - pose.zc
     return tuple(r[0][k] * dx + r[1][k] * dy + r[2][k] * dz for k in range(3))
 
@@ -82,7 +159,7 @@ def backproject(pose: Pose, cam: Intrinsics, u, v):
     Returns x, y, dx/du, dy/du, dx/dv, dy/dv.  The viewing ray is
     c + lam * R d with d = ((u-u0)/f, (v-v0)/f, 1) and lam = -zc / (R d)_z.
     """
-    r = rotation_zyz(pose.phi, pose.theta, pose.psi)
+    r = pose.rotation()
     du = (u - cam.u0) / cam.f_px
     dv = (v - cam.v0) / cam.f_px
     wx = r[0][0] * du + r[0][1] * dv + r[0][2]
@@ -144,114 +221,109 @@ def image_margins(pose: Pose, cam: Intrinsics, points):
 # error models (C4)
 # --------------------------------------------------------------------------
 
-def _edge_point(cam: Intrinsics, edge, pu, pv, tu, tv):
-    """Intersection of the image line p + tau t with one frame edge.
+def frame_crossings(cam: Intrinsics, pu, pv, tu, tv, smooth_px=0.0):
+    """Where the image line p + tau t leaves the image frame, both ways.
 
-    Returns (u, v, eu, ev): the point and the unit tangent of the edge.
+    For p inside the frame the forward exit is at tau+ = min(tau_u+, tau_v+), the
+    smaller of the parameters at which the line reaches a vertical (u = 0 or
+    W) or a horizontal (v = 0 or H) edge; the backward exit likewise with the
+    largest negative parameters.  Returns two tuples (u, v, eu, ev): the point
+    (continuous in the geometry) and the unit tangent of the edge it lies on
+    (which switches where a crossing passes a corner).  Written with
+    ``where`` so the one formula serves NumPy grids and CasADi graphs.
+
+    ``smooth_px`` > 0 (NLP only) replaces min/max of the two parameters by
+    0.5 (a + b -+ sqrt((a - b)^2 + k^2)), k = smooth_px / |t|: the exit point
+    then rounds the corner within about smooth_px pixels.
     """
-    if edge == EDGE_LEFT:
-        tau = (0.0 - pu) / tu
-        return 0.0 * tau, pv + tau * tv, 0.0, 1.0
-    if edge == EDGE_RIGHT:
-        tau = (cam.width_px - pu) / tu
-        return cam.width_px + 0.0 * tau, pv + tau * tv, 0.0, 1.0
-    if edge == EDGE_TOP:
-        tau = (0.0 - pv) / tv
-        return pu + tau * tu, 0.0 * tau, 1.0, 0.0
-    tau = (cam.height_px - pv) / tv
-    return pu + tau * tu, cam.height_px + 0.0 * tau, 1.0, 0.0
+    xp = ops(pu, pv, tu, tv)
+    tiny = 1e-9
+    tu = xp.where(xp.fabs(tu) < tiny, tiny, tu)
+    tv = xp.where(xp.fabs(tv) < tiny, tiny, tv)
+    w, h = float(cam.width_px), float(cam.height_px)
+    u_fwd = xp.where(tu > 0, w, 0.0)
+    v_fwd = xp.where(tv > 0, h, 0.0)
+    tau_u_f = (u_fwd - pu) / tu
+    tau_v_f = (v_fwd - pv) / tv
+    tau_u_b = (w - u_fwd - pu) / tu
+    tau_v_b = (h - v_fwd - pv) / tv
+    if smooth_px > 0:
+        k2 = smooth_px * smooth_px / (tu * tu + tv * tv)
+        tau_f = 0.5 * (tau_u_f + tau_v_f - xp.sqrt((tau_u_f - tau_v_f) ** 2 + k2))
+        tau_b = 0.5 * (tau_u_b + tau_v_b + xp.sqrt((tau_u_b - tau_v_b) ** 2 + k2))
+    else:
+        tau_f, tau_b = xp.fmin(tau_u_f, tau_v_f), xp.fmax(tau_u_b, tau_v_b)
+    out = []
+    for tau, on_vertical in ((tau_f, tau_u_f < tau_v_f), (tau_b, tau_u_b > tau_v_b)):
+        ev = xp.where(on_vertical, 1.0, 0.0)
+        out.append((pu + tau * tu, pv + tau * tv, 1.0 - ev, ev))
+    return out
 
 
-def _edge_point_any(cam, edge, pu, pv, tu, tv):
-    """``_edge_point`` for a fixed edge code or, in NumPy, an array of codes."""
-    if isinstance(edge, (int,)):
-        return _edge_point(cam, edge, pu, pv, tu, tv)
-    import numpy as np
-
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cands = [_edge_point(cam, e, pu, pv, tu, tv) for e in range(4)]
-    edge = np.asarray(edge)
-    return tuple(np.choose(edge, [np.broadcast_to(c[k], np.shape(edge)) for c in cands])
-                 for k in range(4))
+#: noise models of the case-B crossing points
+NOISE_ALONG_FRAME = "along_frame"   # +-delta along the frame edge (paper, Fig. 3)
+NOISE_BOX = "box"                   # +-delta in u and in v: continuous upper bound
 
 
-def frame_edges_crossed(pose: Pose, cam: Intrinsics, bx, by, cx, cy):
-    """NumPy only: the two frame edges crossed by the image of line B -> C.
+def leg_line_offset_bound(pose: Pose, cam: Intrinsics, bx, by, cx, cy, ex, ey,
+                          noise_model=NOISE_ALONG_FRAME, smooth_abs=0.0, smooth_px=0.0):
+    """Largest shift of one back-projected leg line at C, per pixel of noise.
 
-    Returns (edge_a, edge_b, valid) arrays; ``valid`` is False where the image
-    line misses the frame.
+    The image of the leg axis B -> C (plane z = 0) meets the frame at W1, W2.
+    Shifting the image point k by d_k moves the world line, at the end-effector
+    C = W2 + t (W1 - W2), by eps = t (n . dW1) + (1 - t) (n . dW2) along the
+    line normal n = S e (e the unit leg direction B -> C): the line pivots
+    about the unshifted point.  Over |d| <= 1 px this is at most
+    E = sum_k |a_k| with a_k the gain of each independent pixel shift (one per
+    point along the frame, two per point for the box).  ``smooth_abs`` > 0
+    replaces |a| by sqrt(a^2 + s^2) >= |a| (an NLP needs it smooth).
     """
-    import numpy as np
-
+    xp = ops(bx, by, cx, cy, *pose.as_tuple())
     pbu, pbv, _ = project(pose, cam, bx, by)
     pcu, pcv, _ = project(pose, cam, cx, cy)
-    tu, tv = pbu - pcu, pbv - pcv
-    inside = []
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for edge in (EDGE_LEFT, EDGE_RIGHT, EDGE_TOP, EDGE_BOTTOM):
-            u, v, _, _ = _edge_point(cam, edge, pcu, pcv, tu, tv)
-            ok = ((u >= -1e-9) & (u <= cam.width_px + 1e-9)
-                  & (v >= -1e-9) & (v <= cam.height_px + 1e-9))
-            inside.append(np.asarray(ok & np.isfinite(u) & np.isfinite(v)))
-    inside = np.stack(np.broadcast_arrays(*inside))
-    count = inside.sum(axis=0)
-    first = np.argmax(inside, axis=0)
-    # the last True edge: argmax over the reversed stack
-    last = 3 - np.argmax(inside[::-1], axis=0)
-    return first, last, count >= 2
-
-
-def leg_line_error_gains(pose: Pose, cam: Intrinsics, bx, by, cx, cy, ex, ey, edges):
-    """Sensitivities of one leg line, for the case-B error model.
-
-    The image of the leg axis B -> C (in the plane z = 0) meets the frame at
-    two points; shifting point k by delta_k pixels along its edge moves the
-    back-projected line, at the end-effector C, by eps = a_1 delta_1 + a_2 delta_2
-    along the line normal n = S e (e the unit leg direction B -> C).  Returns
-    (a_1, a_2).  ``edges`` is the pair of frame edges crossed (fixed codes).
-    """
-    pbu, pbv, _ = project(pose, cam, bx, by)
-    pcu, pcv, _ = project(pose, cam, cx, cy)
-    tu, tv = pbu - pcu, pbv - pcv
     nx, ny = -ey, ex
-    pts = []
-    for edge in edges:
-        u, v, eu, ev = _edge_point_any(cam, edge, pcu, pcv, tu, tv)
+    crossings = []
+    for u, v, eu, ev in frame_crossings(cam, pcu, pcv, pbu - pcu, pbv - pcv, smooth_px):
         wx, wy, dxdu, dydu, dxdv, dydv = backproject(pose, cam, u, v)
-        gx = dxdu * eu + dxdv * ev
-        gy = dydu * eu + dydv * ev
-        pts.append((wx, wy, dot(nx, ny, gx, gy)))
-    (w1x, w1y, g1), (w2x, w2y, g2) = pts
-    # C = W2 + t (W1 - W2); the line pivots about the unshifted point
+        gu = dot(nx, ny, dxdu, dydu)
+        gv = dot(nx, ny, dxdv, dydv)
+        crossings.append((wx, wy, gu, gv, eu, ev))
+    (w1x, w1y, *_), (w2x, w2y, *_) = crossings
     lx, ly = w1x - w2x, w1y - w2y
     t = dot(cx - w2x, cy - w2y, lx, ly) / dot(lx, ly, lx, ly)
-    return t * g1, (1.0 - t) * g2
+
+    def mag(a):
+        return xp.sqrt(a * a + smooth_abs * smooth_abs) if smooth_abs > 0 else xp.fabs(a)
+
+    bound = 0.0
+    for weight, (_, _, gu, gv, eu, ev) in zip((t, 1.0 - t), crossings):
+        if noise_model == NOISE_BOX:
+            bound = bound + mag(weight * gu) + mag(weight * gv)
+        else:
+            bound = bound + mag(weight * (gu * eu + gv * ev))
+    return bound
 
 
-SIGN_COMBINATIONS_4 = tuple(
-    (1, s2, s3, s4) for s2 in (1, -1) for s3 in (1, -1) for s4 in (1, -1)
-)
+def case_b_error_squares(pose, cam, p, noise_px, noise_model=NOISE_ALONG_FRAME,
+                         smooth_abs=0.0, smooth_px=0.0):
+    """Worst |dp|^2 from +-noise at the four frame crossings of the two leg lines.
 
-
-def case_b_error_squares(pose, cam, p, edges1, edges2, noise_px):
-    """|dp|^2 for each of the 8 sign patterns of the four +-noise shifts.
-
-    dp = N^-1 (eps_1, eps_2), N = [n_1^T; n_2^T], n_i = S u_i: the estimate of
-    C is the intersection of the two back-projected leg lines.  The worst case
-    of the box |delta| <= noise is at a vertex; sigma and -sigma give the same
-    norm, hence 8 patterns.  Returns a list of 8 expressions (m^2).
+    The estimate of C is the intersection of the back-projected leg lines,
+    dp = N^-1 (eps_1, eps_2) with N = [n_1^T; n_2^T].  The line shifts are
+    independent boxes |eps_i| <= noise E_i, so the worst case is at a vertex;
+    (E1, E2) and (E1, -E2) cover them up to sign.  Returns 2 expressions (m^2).
+    Singular (infinite) where det N = sin(xi) = 0, the Type-2 singularity.
     """
-    a11, a12 = leg_line_error_gains(pose, cam, p.b1x, p.b1y, p.x, p.y,
-                                    p.u1x, p.u1y, edges1)
-    a21, a22 = leg_line_error_gains(pose, cam, p.b2x, p.b2y, p.x, p.y,
-                                    p.u2x, p.u2y, edges2)
+    bounds = [noise_px * leg_line_offset_bound(pose, cam, bx, by, p.x, p.y, ux, uy,
+                                               noise_model, smooth_abs, smooth_px)
+              for bx, by, ux, uy in ((p.b1x, p.b1y, p.u1x, p.u1y),
+                                     (p.b2x, p.b2y, p.u2x, p.u2y))]
     n1x, n1y = -p.u1y, p.u1x
     n2x, n2y = -p.u2y, p.u2x
     det = cross(n1x, n1y, n2x, n2y)
     out = []
-    for s1, s2, s3, s4 in SIGN_COMBINATIONS_4:
-        e1 = noise_px * (s1 * a11 + s2 * a12)
-        e2 = noise_px * (s3 * a21 + s4 * a22)
+    for sign in (1.0, -1.0):
+        e1, e2 = bounds[0], sign * bounds[1]
         dpx = (n2y * e1 - n1y * e2) / det
         dpy = (-n2x * e1 + n1x * e2) / det
         out.append(dpx * dpx + dpy * dpy)

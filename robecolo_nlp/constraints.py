@@ -11,13 +11,13 @@ from dataclasses import dataclass
 
 from . import camera as cam_model
 from .backend import ops
-from .kinematics import posture, sin_xi, type1_sines
+from .kinematics import base_points, posture, sin_xi, type1_sines
 
 #: order in which a failing point is attributed to a constraint (map colours)
 FAMILIES = ("reach", "type1", "C1", "C2", "C5", "C3", "C4")
 
 DESCRIPTIONS = {
-    "reach": "end-effector out of reach of a leg",
+    "reach": "out of reach of a leg, or inside the motor clearance",
     "type1": "too close to a Type-1 (serial) singularity",
     "C1": "Type-2 singularity / other assembly branch",
     "C2": "singularity of the leg-observing controller",
@@ -46,6 +46,13 @@ class ModelParameters:
     controller: str
     sin_xi_min: float
     type1_sin_min: float
+    base_clearance: float = 0.1
+    noise_model: str = cam_model.NOISE_ALONG_FRAME
+    # NLP-only smooth conservative bounds (0 in the judge): KS aggregation of
+    # C3 per image edge, and sqrt(a^2 + s^2) for |a| in the C4 bound (m/px)
+    aggregate_ks: float = 0.0
+    smooth_abs: float = 0.0
+    smooth_corner_px: float = 0.0
 
     @classmethod
     def from_spec(cls, spec):
@@ -56,24 +63,14 @@ class ModelParameters:
             intrinsics=spec.camera.intrinsics, outline_sides=spec.camera.outline_polygon_sides,
             noise_px=q.pixel_noise_px, max_error=q.max_position_error_m,
             controller=q.controller, sin_xi_min=q.sin_xi_min, type1_sin_min=q.type1_sin_min,
+            base_clearance=r.base_clearance_m, noise_model=q.leg_noise_model,
         )
 
 
-def leg_edges(params: ModelParameters, design_values, x, y):
-    """NumPy: frame edges crossed by each leg's image line, and where valid."""
-    l0, l1, l2, pose = design_values
-    p = posture(x, y, l0, l1, l2, params.working_mode)
-    e1a, e1b, ok1 = cam_model.frame_edges_crossed(pose, params.intrinsics, p.b1x, p.b1y, p.x, p.y)
-    e2a, e2b, ok2 = cam_model.frame_edges_crossed(pose, params.intrinsics, p.b2x, p.b2y, p.x, p.y)
-    return (e1a, e1b), (e2a, e2b), ok1 & ok2
-
-
-def evaluate(params: ModelParameters, design_values, x, y, edges=None):
+def evaluate(params: ModelParameters, design_values, x, y):
     """Margins of every constraint family at end-effector position(s) (x, y).
 
-    ``design_values`` = (l0, l1, l2, Pose).  ``edges`` = ((e1a, e1b), (e2a, e2b))
-    fixes the frame edges used by the case-B model (needed for CasADi; in NumPy
-    they are found when omitted).  Returns ``{family: [margin, ...]}`` plus the
+    ``design_values`` = (l0, l1, l2, Pose).  Returns ``{family: [margin, ...]}`` plus the
     raw ``error_m`` (worst end-effector error) and ``sin_xi``.
     """
     l0, l1, l2, pose = design_values
@@ -81,11 +78,15 @@ def evaluate(params: ModelParameters, design_values, x, y, edges=None):
     intr = params.intrinsics
     s_a = params.assembly_sign
     p = posture(x, y, l0, l1, l2, params.working_mode)
+    a1x, a2x = base_points(l0)
     sx = sin_xi(p)
     t1, t2 = type1_sines(p, params.working_mode)
 
     out = {
-        "reach": [p.reach1, p.reach2],
+        # reachable, and clear of the motor housings at A1, A2
+        "reach": [p.reach1, p.reach2,
+                  ((x - a1x) ** 2 + y * y) / params.base_clearance ** 2 - 1.0,
+                  ((x - a2x) ** 2 + y * y) / params.base_clearance ** 2 - 1.0],
         "type1": [t1 - params.type1_sin_min, t2 - params.type1_sin_min],
         "C1": [s_a * sx],
         "C5": [s_a * sx - params.sin_xi_min],
@@ -102,32 +103,46 @@ def evaluate(params: ModelParameters, design_values, x, y, edges=None):
             bx, by, p.x, p.y, params.distal_radius, params.outline_sides,
             params.leg_axis_height)
     scale = 1.0 / max(intr.width_px, intr.height_px)
-    out["C3"] = [m * scale for m in cam_model.image_margins(pose, intr, points)]
+    margins = [m * scale for m in cam_model.image_margins(pose, intr, points)]
+    if params.aggregate_ks > 0:
+        # one conservative row per image edge: KS(m) <= min(m)
+        margins = [ks_min(margins[k::4], params.aggregate_ks) for k in range(4)]
+    out["C3"] = margins
     depth = cam_model.to_camera(pose, x, y, 0.0)[2]
     out["C3"].append(depth - 0.05)  # in front of the camera, 5 cm at least
 
     # C4: worst end-effector error from +-noise pixel shifts
     if params.controller == "B":
-        if edges is None:
-            e1, e2, valid = leg_edges(params, design_values, x, y)
-        else:
-            (e1, e2), valid = edges, None
-        err2 = cam_model.case_b_error_squares(pose, intr, p, e1, e2, params.noise_px)
+        err2 = cam_model.case_b_error_squares(pose, intr, p, params.noise_px,
+                                              params.noise_model, params.smooth_abs,
+                                              params.smooth_corner_px)
     else:
-        valid = None
         err2 = cam_model.case_a_error_squares(pose, intr, x, y, params.noise_px)
     emax2 = params.max_error ** 2
     out["C4"] = [1.0 - e2 / emax2 for e2 in err2]
     if not xp.symbolic:
         import numpy as np
 
-        worst = np.sqrt(np.max(np.stack(np.broadcast_arrays(*err2)), axis=0))
-        if valid is not None:
-            worst = np.where(valid, worst, np.inf)
-            out["C4"] = [np.where(valid, m, -np.inf) for m in out["C4"]]
-        out["error_m"] = worst
+        out["error_m"] = np.sqrt(np.max(np.stack(np.broadcast_arrays(*err2)), axis=0))
     out["sin_xi"] = sx
     return out
+
+
+def ks_min(values, rho):
+    """Kreisselmeier-Steinhauser lower bound of min(values), within log(n)/rho.
+
+    KS = m* - log(sum exp(-rho (v - m*))) / rho with the shift m* = min(v) for
+    overflow safety; the value (and, analytically, the gradient) does not
+    depend on the shift.
+    """
+    xp = ops(*values)
+    shift = values[0]
+    for v in values[1:]:
+        shift = xp.fmin(shift, v)
+    total = 0.0
+    for v in values:
+        total = total + xp.exp(-rho * (v - shift))
+    return shift - xp.log(total) / rho
 
 
 def worst_margins(margins):

@@ -45,7 +45,9 @@ def leg_elbow(ax, x, y, l1, l2, sign):
     r2 = dx * dx + dy * dy
     a = (r2 + l1 * l1 - l2 * l2) / (2.0 * r2)
     h2 = l1 * l1 / r2 - a * a
-    h = xp.sqrt(xp.fmax(h2, 0.0)) if not xp.symbolic else xp.sqrt(h2)
+    # clamp so that an optimiser's trial step out of reach gives finite values;
+    # reach itself is constrained through h2 (smooth, no square root)
+    h = xp.sqrt(xp.fmax(h2, 1e-12))
     bx = ax + a * dx - sign * h * dy
     by = a * dy + sign * h * dx
     return bx, by, h2
@@ -87,7 +89,7 @@ def forward_kinematics(q1, q2, l0, l1, l2, assembly_mode=1):
     ey = b2y - b1y
     e2 = ex * ex + ey * ey
     disc = l2 * l2 - 0.25 * e2
-    root = xp.sqrt(xp.fmax(disc, 0.0)) if not xp.symbolic else xp.sqrt(disc)
+    root = xp.sqrt(xp.fmax(disc, 0.0))
     scale = assembly_mode * root / xp.sqrt(e2)
     x = 0.5 * (b1x + b2x) - scale * ey
     y = 0.5 * (b1y + b2y) + scale * ex

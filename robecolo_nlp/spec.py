@@ -19,6 +19,7 @@ DEFAULT_SPEC_PATH = Path(__file__).resolve().parent.parent / "problems" / "robec
 
 FOOTPRINTS = ("paper_half_span", "pentagon", "bounding_box")
 CONTROLLERS = ("A", "B")
+LEG_NOISE_MODELS = ("along_frame", "box")
 
 
 # --------------------------------------------------------------------------
@@ -120,6 +121,7 @@ class RobotSpec:
     assembly_mode: str = "up"
     distal_diameter_m: float = 0.08
     leg_axis_height_m: float = 0.0
+    base_clearance_m: float = 0.1
 
     @property
     def mode_signs(self):
@@ -162,6 +164,7 @@ class Requirements:
     pixel_noise_px: float = 0.1
     max_position_error_m: float = 0.0005
     controller: str = "B"
+    leg_noise_model: str = "along_frame"
     sin_xi_min: float = 0.1
     type1_sin_min: float = 0.05
     loads_N: tuple = ((20.0, 0.0, 0.0), (0.0, 20.0, 0.0))
@@ -205,7 +208,9 @@ class LengthDesign:
         return cls(v[0], v[1], v[2], Pose(*v[3:9]))
 
 
-DESIGN_VARIABLES = ("l0", "l1", "l2", "xc", "yc", "zc", "phi", "theta", "psi")
+#: NLP variables; the camera orientation uses the downward-regular chart of
+#: camera.ChartPose (results are reported as ZYZ angles)
+DESIGN_VARIABLES = ("l0", "l1", "l2", "xc", "yc", "zc", "tilt_x", "tilt_y", "yaw")
 
 
 @dataclass(frozen=True)
@@ -214,8 +219,12 @@ class LengthProblemSpec:
     sampling: tuple = (9, 3)
     max_refinements: int = 3
     verify_step_m: float = 0.002
-    lower: tuple = (0.02, 0.05, 0.05, -0.5, -0.5, 0.2, -math.pi, math.pi / 2, -math.pi)
-    upper: tuple = (1.0, 1.0, 1.5, 0.5, 1.5, 3.0, math.pi, 3 * math.pi / 2, math.pi)
+    ks_aggregation: float = 2000.0
+    camera_regularization: float = 0.0
+    smooth_abs_m_per_px: float = 1e-5
+    smooth_corner_px: float = 5.0
+    lower: tuple = (0.1, 0.05, 0.05, -0.5, -0.5, 0.2, -0.6, -0.6, -math.pi)
+    upper: tuple = (1.0, 1.0, 1.5, 0.5, 1.5, 3.0, 0.6, 0.6, math.pi)
     starts: tuple = ()
 
 
@@ -241,6 +250,7 @@ def _parse_robot(t: _Table) -> RobotSpec:
         assembly_mode=t.choice("assembly_mode", tuple(ASSEMBLY_MODES), "up"),
         distal_diameter_m=t.number("distal_diameter_m", low=0.0, low_open=True, unit="m"),
         leg_axis_height_m=t.number("leg_axis_height_m", 0.0, unit="m"),
+        base_clearance_m=t.number("base_clearance_m", 0.1, low=0.0, unit="m"),
     )
     t.done()
     return r
@@ -269,6 +279,7 @@ def _parse_requirements(t: _Table) -> Requirements:
         pixel_noise_px=t.number("pixel_noise_px", low=0.0, low_open=True, unit="px"),
         max_position_error_m=t.number("max_position_error_m", low=0.0, low_open=True, unit="m"),
         controller=t.choice("controller", CONTROLLERS, "B"),
+        leg_noise_model=t.choice("leg_noise_model", LEG_NOISE_MODELS, "along_frame"),
         sin_xi_min=t.number("sin_xi_min", low=0.0, low_open=True, high=1.0),
         type1_sin_min=t.number("type1_sin_min", 0.05, low=0.0, high=1.0),
         loads_N=(f1, f2),
@@ -309,6 +320,10 @@ def _parse_length_problem(t: _Table) -> LengthProblemSpec:
         sampling=tuple(sampling),
         max_refinements=t.integer("max_refinements", 3, low=0, high=20),
         verify_step_m=t.number("verify_step_m", 0.002, low=0.0, low_open=True, high=0.05, unit="m"),
+        ks_aggregation=t.number("ks_aggregation", 2000.0, low=0.0),
+        camera_regularization=t.number("camera_regularization", 0.0, low=0.0, unit="m^2/m"),
+        smooth_abs_m_per_px=t.number("smooth_abs_m_per_px", 1e-5, low=0.0, unit="m/px"),
+        smooth_corner_px=t.number("smooth_corner_px", 5.0, low=0.0, unit="px"),
         lower=tuple(lower), upper=tuple(upper), starts=starts,
     )
     t.done()

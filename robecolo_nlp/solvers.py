@@ -1,0 +1,127 @@
+"""Solver settings files: validated choice of backend/plugin plus pass-through options.
+
+A solver file is TOML (read with the standard library, so ``tol = 1e-8`` stays
+a float)::
+
+    [solver]
+    backend = "casadi"          # casadi | pyomo | nlopt
+    plugin = "ipopt"            # e.g. ipopt, sqpmethod; ripopt; LD_MMA
+    problems = ["lengths", "topology"]
+    [options]                   # handed to the solver untouched
+    ipopt = { tol = 1e-8, max_iter = 500 }
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import SpecError
+
+PROBLEM_KINDS = ("lengths", "topology")
+
+#: backend -> plugins this library knows how to drive
+PLUGINS = {
+    "casadi": ("ipopt", "sqpmethod"),
+    "pyomo": ("ripopt", "ipopt", "casadi-ipopt"),
+    "nlopt": ("LD_MMA", "LD_CCSAQ"),
+}
+
+#: which backend/plugin pairs can solve which problem kind
+SUPPORTS = {
+    ("casadi", "ipopt"): ("lengths", "topology"),
+    ("casadi", "sqpmethod"): ("lengths",),
+    ("pyomo", "ripopt"): ("lengths",),
+    ("pyomo", "ipopt"): ("lengths",),
+    ("pyomo", "casadi-ipopt"): ("lengths",),
+    ("nlopt", "LD_MMA"): ("topology",),
+    ("nlopt", "LD_CCSAQ"): ("topology",),
+}
+
+SOLVER_CONFIG_DIR = Path(__file__).resolve().parent.parent / "solvers_config"
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    backend: str
+    plugin: str
+    problems: tuple
+    options: dict = field(default_factory=dict)
+    source: str = ""
+
+    def check_problem(self, kind):
+        if kind not in self.problems:
+            raise SpecError(
+                f"{self.source or 'solver'}: solver.problems = {list(self.problems)} does not "
+                f"include {kind!r}; solvers shipped for {kind!r}: "
+                f"{', '.join(f'{b}/{p}' for (b, p), ks in SUPPORTS.items() if kind in ks)}")
+
+    def describe(self):
+        return {"backend": self.backend, "plugin": self.plugin,
+                "options": self.options, "source": self.source}
+
+
+def _check_options(options, where):
+    """Options may nest tables; every leaf must be a TOML scalar or list."""
+    for key, value in options.items():
+        name = f"{where}.{key}"
+        if isinstance(value, dict):
+            _check_options(value, name)
+        elif isinstance(value, list):
+            if not all(isinstance(v, (bool, int, float, str)) for v in value):
+                raise SpecError(f"{name}: list entries must be numbers, strings or booleans")
+        elif not isinstance(value, (bool, int, float, str)):
+            raise SpecError(f"{name}: unsupported value {value!r}")
+
+
+def parse_solver_config(data, source=""):
+    where = source or "solver file"
+    if "solver" not in data:
+        raise SpecError(f"{where}: missing [solver] table (keys: backend, plugin, problems)")
+    unknown_top = sorted(set(data) - {"solver", "options"})
+    if unknown_top:
+        raise SpecError(f"{where}: unknown table(s) {unknown_top}; allowed: [solver], [options]")
+    solver = data["solver"]
+    unknown = sorted(set(solver) - {"backend", "plugin", "problems"})
+    if unknown:
+        raise SpecError(f"{where}: solver: unknown key(s) {unknown}; allowed: backend, plugin, problems")
+    backend = solver.get("backend")
+    if backend not in PLUGINS:
+        raise SpecError(f"{where}: solver.backend = {backend!r} is not allowed; "
+                        f"choose one of {', '.join(map(repr, PLUGINS))}")
+    plugin = solver.get("plugin")
+    if plugin not in PLUGINS[backend]:
+        raise SpecError(f"{where}: solver.plugin = {plugin!r} is not available for backend "
+                        f"{backend!r}; choose one of {', '.join(map(repr, PLUGINS[backend]))}")
+    supported = SUPPORTS[(backend, plugin)]
+    problems = solver.get("problems", list(supported))
+    if not isinstance(problems, list) or not all(isinstance(p, str) for p in problems):
+        raise SpecError(f"{where}: solver.problems must be a list of strings from {PROBLEM_KINDS}")
+    for p in problems:
+        if p not in supported:
+            raise SpecError(f"{where}: solver.problems: {backend}/{plugin} cannot solve {p!r}; "
+                            f"it supports {list(supported)}")
+    options = data.get("options", {})
+    if not isinstance(options, dict):
+        raise SpecError(f"{where}: [options] must be a table")
+    _check_options(options, "options")
+    return SolverConfig(backend, plugin, tuple(problems), options, source)
+
+
+def load_solver_config(path):
+    path = Path(path)
+    if not path.exists() and (SOLVER_CONFIG_DIR / path.name).exists():
+        path = SOLVER_CONFIG_DIR / path.name
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        shipped = sorted(p.name for p in SOLVER_CONFIG_DIR.glob("*.toml"))
+        raise SpecError(f"solver file not found: {path}; shipped files: {shipped}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+    return parse_solver_config(data, str(path))
+
+
+def default_solver(kind="lengths"):
+    return load_solver_config(SOLVER_CONFIG_DIR / "ipopt.toml")
