@@ -17,7 +17,7 @@ from .kinematics import ASSEMBLY_MODES, WORKING_MODES
 
 DEFAULT_SPEC_PATH = Path(__file__).resolve().parent.parent / "problems" / "robecolo.toml"
 
-FOOTPRINTS = ("paper_half_span", "pentagon", "bounding_box")
+from .footprint import FOOTPRINT_KINDS as FOOTPRINTS
 CONTROLLERS = ("A", "B")
 LEG_NOISE_MODELS = ("along_frame", "box")
 

@@ -1,0 +1,136 @@
+"""Command line: ``python -m robecolo_nlp <command> --help``."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from .errors import SolveError, SpecError
+
+
+def _spec(args):
+    from .spec import load_spec
+
+    return load_spec(args.spec)
+
+
+def _fov_list(text):
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated degrees, e.g. 47,55,60; got {text!r}") from None
+
+
+def cmd_check_lengths(args):
+    from .lengths_api import check_design, load_design
+    from .plots import workspace_map
+    from .results import write_json
+
+    spec = _spec(args)
+    design = load_design(spec, args.design)
+    out, fmap, params = check_design(spec, design, step=args.step, fov_sweep=args.fov_sweep)
+    v = out["verification"]
+    print(f"design {args.design}: l = ({design.l0:.4f}, {design.l1:.4f}, {design.l2:.4f}) m, "
+          f"footprint {out['footprint_m2']:.4f} m^2 ({out['footprint_kind']})")
+    print(f"  {spec.requirements.workspace_width_m * 1e3:.0f} x "
+          f"{spec.requirements.workspace_height_m * 1e3:.0f} mm rectangle fits: "
+          f"{out['rectangle_fits']}; largest scale {out['largest_scale']:.4f}; "
+          f"limiting: {out['limiting_constraint']} {v['limiting_by_side']}")
+    if out["rectangle"]:
+        r = out["rectangle"]
+        print(f"  rectangle x [{r['x_min']:.3f}, {r['x_max']:.3f}] y [{r['y_min']:.3f}, "
+              f"{r['y_max']:.3f}] m; worst error {v['max_error_in_rectangle_m'] * 1e6:.0f} um")
+    for row in out.get("fov_sensitivity", []):
+        print(f"  vertical FOV {row['vertical_fov_deg']:5.1f} deg: scale "
+              f"{row['largest_scale']:.4f}, fits {row['rectangle_fits']}")
+    d = (design.l0, design.l1, design.l2, design.camera)
+    if args.plot:
+        workspace_map(fmap, params, d, v, args.plot, title=f"check-lengths: {args.design}")
+    if args.json:
+        write_json(args.json, out)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_solve_lengths(args):
+    from .lengths_api import solve_design
+    from .plots import workspace_map
+    from .results import write_json
+    from .solvers import load_solver_config
+
+    spec = _spec(args)
+    cfg = load_solver_config(args.solver)
+    cfg.check_problem("lengths")
+    t0 = time.perf_counter()
+    out, res, params = solve_design(spec, cfg)
+    d = res.design
+    v = out["verification"]
+    print(f"solved in {time.perf_counter() - t0:.1f} s: l = ({d.l0:.4f}, {d.l1:.4f}, {d.l2:.4f}) m, "
+          f"footprint {out['footprint_m2']:.5f} m^2; judge: fits {v['rectangle_fits']}, "
+          f"scale {v['largest_scale']:.4f}, limiting {v['limiting_constraint']}")
+    if args.plot:
+        workspace_map(res.fmap, params, (d.l0, d.l1, d.l2, d.camera), v, args.plot,
+                      title="solve-lengths: optimised design")
+    write_json(args.out, out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_run(args):
+    from .cascade import run
+
+    run(_spec(args), args.out, quick=args.quick, solver_path=args.solver)
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(
+        prog="python -m robecolo_nlp",
+        description="Optimal design of the RobEcolo wooden five-bar robot (CasADi + IPOPT).")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def common(sp):
+        sp.add_argument("--spec", default=None,
+                        help="problem spec TOML (default: problems/robecolo.toml)")
+
+    sp = sub.add_parser("check-lengths", help="judge a link-length design on the fine grid")
+    common(sp)
+    sp.add_argument("--design", default="paper",
+                    help="'paper' (Tables 2-3) or a JSON file with a design (e.g. a "
+                         "solve-lengths result)")
+    sp.add_argument("--json", help="write the report here")
+    sp.add_argument("--plot", help="write the workspace map (PNG) here")
+    sp.add_argument("--step", type=float, default=None, help="grid step in m (default: spec)")
+    sp.add_argument("--fov-sweep", type=_fov_list, default=(),
+                    help="also judge with these vertical fields of view (deg), e.g. 47,55,60")
+    sp.set_defaults(func=cmd_check_lengths)
+
+    sp = sub.add_parser("solve-lengths", help="solve the link-length/camera NLP")
+    common(sp)
+    sp.add_argument("--solver", default="solvers_config/ipopt.toml", help="solver settings TOML")
+    sp.add_argument("--out", default="results/lengths.json", help="result JSON")
+    sp.add_argument("--plot", help="write the workspace map (PNG) here")
+    sp.set_defaults(func=cmd_solve_lengths)
+
+    sp = sub.add_parser("run", help="the full RobEcolo cascade into one results folder")
+    common(sp)
+    sp.add_argument("--out", default="results", help="results folder")
+    sp.add_argument("--quick", action="store_true", help="coarse version (about a minute)")
+    sp.add_argument("--solver", default="solvers_config/ipopt.toml",
+                    help="solver settings TOML for the NLPs")
+    sp.set_defaults(func=cmd_run)
+    return p
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SpecError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SolveError as exc:
+        print(f"solve failed: {exc}", file=sys.stderr)
+        return 3

@@ -1,0 +1,69 @@
+"""Figures (matplotlib, Agg backend): data in, PNG out."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+
+from . import camera as cam_model  # noqa: E402
+from .constraints import DESCRIPTIONS, FAMILIES  # noqa: E402
+from .kinematics import base_points, posture  # noqa: E402
+from .results import save_figure  # noqa: E402
+
+_COLOURS = ["#f2f2f2", "#7f7f7f", "#b2b2b2", "#d62728", "#ff7f0e", "#e7ba52", "#9467bd",
+            "#17becf"]
+
+
+def workspace_map(fmap, params, design, verification, path, title=""):
+    """Fig. 4 of the paper: feasibility by limiting constraint, singular curves,
+    the rectangle, the robot at the rectangle centre, the camera footprint."""
+    l0, l1, l2, pose = design
+    fig, ax = plt.subplots(figsize=(9, 6.2))
+    code = fmap.first_failure + 1  # 0 = feasible
+    cmap = ListedColormap(_COLOURS[: len(FAMILIES) + 1])
+    ext = [fmap.xs[0], fmap.xs[-1], fmap.ys[0], fmap.ys[-1]]
+    ax.imshow(code, origin="lower", extent=ext, cmap=cmap, vmin=-0.5,
+              vmax=len(FAMILIES) + 0.5, interpolation="nearest", aspect="equal")
+    X, Y = np.meshgrid(fmap.xs, fmap.ys)
+    with np.errstate(all="ignore"):
+        ax.contour(X, Y, np.nan_to_num(fmap.sin_xi, nan=0.0), levels=[0.0], colors="k",
+                   linewidths=1.0, linestyles="--")
+    handles = [Rectangle((0, 0), 1, 1, color=_COLOURS[0], label="all constraints hold")]
+    handles += [Rectangle((0, 0), 1, 1, color=_COLOURS[k + 1], label=f"{f}: {DESCRIPTIONS[f]}")
+                for k, f in enumerate(FAMILIES)]
+    rect = verification.get("rectangle") or verification.get("rectangle_at_largest_scale")
+    if rect:
+        ax.add_patch(Rectangle((rect["x_min"], rect["y_min"]), rect["x_max"] - rect["x_min"],
+                               rect["y_max"] - rect["y_min"], fill=False, ec="#2ca02c", lw=2.2))
+        handles.append(Rectangle((0, 0), 1, 1, fill=False, ec="#2ca02c", lw=2.2,
+                                 label="regular workspace" if verification.get("rectangle")
+                                 else f"largest (scale {verification['largest_scale']:.3f})"))
+        cx, cy = 0.5 * (rect["x_min"] + rect["x_max"]), 0.5 * (rect["y_min"] + rect["y_max"])
+        p = posture(np.array(cx), np.array(cy), l0, l1, l2, params.working_mode)
+        a1, a2 = base_points(l0)
+        for ax_, bx, by in ((a1, p.b1x, p.b1y), (a2, p.b2x, p.b2y)):
+            ax.plot([ax_, bx], [0, by], "-", color="#8c564b", lw=5, solid_capstyle="round")
+            ax.plot([bx, cx], [by, cy], "-", color="#bcbd22", lw=params.distal_radius * 2 * 60,
+                    alpha=0.6, solid_capstyle="butt")
+        ax.plot([a1, a2], [0, 0], "ks", ms=6)
+        ax.plot([cx], [cy], "o", color="k", ms=5)
+    intr = params.intrinsics
+    corners = [(0, 0), (intr.width_px, 0), (intr.width_px, intr.height_px), (0, intr.height_px)]
+    poly = [cam_model.backproject(pose, intr, u, v)[:2] for u, v in corners]
+    ax.add_patch(Polygon(poly, closed=True, fill=False, ec="#1f77b4", lw=1.5, ls=":"))
+    handles.append(Rectangle((0, 0), 1, 1, fill=False, ec="#1f77b4", ls=":",
+                             label="camera field on the plane"))
+    ax.add_patch(Circle((float(pose.xc), float(pose.yc)), 0.01, color="#1f77b4"))
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_xlabel("x0 [m]")
+    ax.set_ylabel("y0 [m]")
+    ax.set_title(title or "Regular dexterous workspace")
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
