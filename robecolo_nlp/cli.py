@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 from .errors import SolveError, SpecError
 
@@ -77,6 +78,42 @@ def cmd_solve_lengths(args):
     return 0
 
 
+def _k_list(text):
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected k values like 3 or 2,3,4,5; got {text!r}") \
+            from None
+
+
+def cmd_solve_topology(args):
+    from .plots import link_shapes
+    from .solvers import load_solver_config
+    from .topology_api import lengths_from, solve_k_values, with_element_size, write_topology
+
+    spec = _spec(args)
+    if args.element_size:
+        spec = with_element_size(spec, args.element_size)
+    cfg = load_solver_config(args.solver)
+    cfg.check_problem("topology")
+    lengths = lengths_from(spec, args.lengths)
+    out = Path(args.out)
+    model, results = solve_k_values(spec, lengths, args.k, cfg)
+    shapes = []
+    for res in results:
+        path = out if len(results) == 1 else out.with_name(f"{out.stem}_k{res.k:g}{out.suffix}")
+        data = write_topology(path, spec, lengths, res, model)
+        v = data["verification"]
+        print(f"k = {res.k:g}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2, max u_d "
+              f"{max(v['max_ud_m'].values()) * 1e3:.4f} mm on {v['grid_points']} configurations "
+              f"(satisfied: {v['satisfied']}), {data['solver']['iterations']} iterations, "
+              f"{data['solver']['wall_s']:.1f} s -> {path}")
+        shapes.append((res.k, res.rho_physical))
+    if args.plot:
+        link_shapes(model.mesh, shapes, args.plot)
+    return 0
+
+
 def cmd_run(args):
     from .cascade import run
 
@@ -112,6 +149,19 @@ def build_parser():
     sp.add_argument("--out", default="results/lengths.json", help="result JSON")
     sp.add_argument("--plot", help="write the workspace map (PNG) here")
     sp.set_defaults(func=cmd_solve_lengths)
+
+    sp = sub.add_parser("solve-topology", help="reliable topology optimisation of the proximal links")
+    common(sp)
+    sp.add_argument("--lengths", default="paper",
+                    help="'paper' (Table 2 and its judged rectangle) or a solve-lengths JSON")
+    sp.add_argument("--k", type=_k_list, default=[3.0], help="reliability factor(s), e.g. 3 or 2,3,4,5")
+    sp.add_argument("--solver", default="solvers_config/ipopt.toml", help="solver settings TOML")
+    sp.add_argument("--out", default="results/topology.json",
+                    help="result JSON (densities in the .npz beside it; _k<k> added for sweeps)")
+    sp.add_argument("--element-size", type=float, default=None,
+                    help="mesh size in m (default: spec, 1 mm); the filter scales with it")
+    sp.add_argument("--plot", help="write the link shape(s) (PNG) here")
+    sp.set_defaults(func=cmd_solve_topology)
 
     sp = sub.add_parser("run", help="the full RobEcolo cascade into one results folder")
     common(sp)

@@ -67,3 +67,34 @@ def workspace_map(fmap, params, design, verification, path, title=""):
     save_figure(fig, path)
     plt.close(fig)
     return path
+
+
+def link_shapes(mesh, shapes, path, title="Optimised proximal link"):
+    """Fig. 7 of the paper: physical densities of the link for each k."""
+    fig, axes = plt.subplots(len(shapes), 1, figsize=(8, 1.6 * len(shapes) + 0.4), squeeze=False)
+    ext = [mesh.x0 * 1e3, (mesh.x0 + mesh.nx * mesh.h) * 1e3, mesh.y0 * 1e3,
+           (mesh.y0 + mesh.ny * mesh.h) * 1e3]
+    for ax, (k, rho) in zip(axes[:, 0], shapes):
+        ax.imshow(mesh.to_image(rho, fill=0.0), origin="lower", cmap="gray_r", vmin=0, vmax=1,
+                  extent=ext, interpolation="nearest")
+        ax.set_title(f"k = {k:g}", fontsize=9)
+        ax.set_ylabel("y [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[-1, 0].set_xlabel("x [mm] (A at 0, B at l1)", fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def zz1r_versus_k(ks, values, path, paper_ratio=2.0):
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    ax.plot(ks, values, "o-", label="this library")
+    ax.set_xlabel("k")
+    ax.set_ylabel("zz1R [kg m^2]")
+    ax.set_title(f"zz1R(k); ratio k=5/k=2: {values[-1] / values[0]:.3f} (paper ~{paper_ratio:g})",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path

@@ -229,6 +229,41 @@ class LengthProblemSpec:
 
 
 @dataclass(frozen=True)
+class MaterialSpec:
+    """Acetylated beech (paper Section 4.2); density is our choice."""
+
+    E_mean_Pa: float = 12772e6
+    E_std_Pa: float = 2043.5e6
+    poisson: float = 0.3
+    density_kg_m3: float = 720.0
+
+
+@dataclass(frozen=True)
+class TopologySpec:
+    element_size_m: float = 0.001
+    link_width_m: float = 0.081
+    hole_diameter_m: float = 0.06
+    ring_width_m: float = 0.005
+    thickness_m: float = 0.05
+    penalty: float = 3.0
+    continuation: tuple = (3.0,)
+    rho_min: float = 1e-6
+    filter_radius_m: float = 0.0025
+    initial_density: float = 0.5
+    k_values: tuple = (2.0, 3.0, 4.0, 5.0)
+    verify_grid: tuple = (41, 11)
+    max_iter_per_stage: int = 200
+    max_exchange_rounds: int = 4
+    constraint_margin: float = 2e-3
+    stop_rel_change: float = 2e-4
+    stop_window: int = 5
+    moments: str = "vector"
+    proximal_2_mirrored: bool = True
+    distal_wall_thickness_m: float | None = None
+    linear_solver: str = "auto"
+
+
+@dataclass(frozen=True)
 class Spec:
     name: str
     robot: RobotSpec
@@ -236,6 +271,8 @@ class Spec:
     requirements: Requirements
     reference_design: LengthDesign
     length_problem: LengthProblemSpec
+    material: MaterialSpec = MaterialSpec()
+    topology: TopologySpec = TopologySpec()
     source: str = ""
     extra: dict = field(default_factory=dict)
 
@@ -330,6 +367,68 @@ def _parse_length_problem(t: _Table) -> LengthProblemSpec:
     return p
 
 
+def _parse_material(t: _Table) -> MaterialSpec:
+    m = MaterialSpec(
+        E_mean_Pa=t.number("E_mean_Pa", low=0.0, low_open=True, unit="Pa"),
+        E_std_Pa=t.number("E_std_Pa", low=0.0, unit="Pa"),
+        poisson=t.number("poisson", low=-0.99, high=0.49),
+        density_kg_m3=t.number("density_kg_m3", low=0.0, low_open=True, unit="kg/m^3"),
+    )
+    t.done()
+    return m
+
+
+def _parse_topology(t: _Table) -> TopologySpec:
+    d = TopologySpec()
+    k_raw = t.raw("k_values", list(d.k_values))
+    if not isinstance(k_raw, list) or not k_raw:
+        raise SpecError(f"{t._name('k_values')}: expected a non-empty list of numbers >= 0")
+    ks = _Table({str(i): v for i, v in enumerate(k_raw)}, t._name("k_values"))
+    k_values = tuple(ks.number(str(i), low=0.0) for i in range(len(k_raw)))
+    cont_raw = t.raw("continuation", list(d.continuation))
+    if not isinstance(cont_raw, list) or not cont_raw:
+        raise SpecError(f"{t._name('continuation')}: expected a non-empty list of SIMP penalties")
+    cs = _Table({str(i): v for i, v in enumerate(cont_raw)}, t._name("continuation"))
+    continuation = tuple(cs.number(str(i), low=1.0, high=6.0) for i in range(len(cont_raw)))
+    grid = t.raw("verify_grid", list(d.verify_grid))
+    if (not isinstance(grid, list) or len(grid) != 2
+            or not all(isinstance(g, int) and not isinstance(g, bool) and g >= 2 for g in grid)):
+        raise SpecError(f"{t._name('verify_grid')}: expected two integers >= 2, got {grid!r}")
+    wall = t.raw("distal_wall_thickness_m", None)
+    if wall is not None:
+        wall = t.number("distal_wall_thickness_m", low=0.0, low_open=True, unit="m")
+    out = TopologySpec(
+        element_size_m=t.number("element_size_m", d.element_size_m, low=1e-4, high=0.02, unit="m"),
+        link_width_m=t.number("link_width_m", d.link_width_m, low=0.0, low_open=True, unit="m"),
+        hole_diameter_m=t.number("hole_diameter_m", d.hole_diameter_m, low=0.0, low_open=True,
+                                 unit="m"),
+        ring_width_m=t.number("ring_width_m", d.ring_width_m, low=0.0, unit="m"),
+        thickness_m=t.number("thickness_m", d.thickness_m, low=0.0, low_open=True, unit="m"),
+        penalty=continuation[-1],
+        continuation=continuation,
+        rho_min=t.number("rho_min", d.rho_min, low=0.0, low_open=True, high=0.1),
+        filter_radius_m=t.number("filter_radius_m", d.filter_radius_m, low=0.0, unit="m"),
+        initial_density=t.number("initial_density", d.initial_density, low=0.0, low_open=True,
+                                 high=1.0),
+        k_values=k_values,
+        verify_grid=tuple(grid),
+        max_iter_per_stage=t.integer("max_iter_per_stage", d.max_iter_per_stage, low=1),
+        max_exchange_rounds=t.integer("max_exchange_rounds", d.max_exchange_rounds, low=0),
+        constraint_margin=t.number("constraint_margin", d.constraint_margin, low=0.0, high=0.2),
+        stop_rel_change=t.number("stop_rel_change", d.stop_rel_change, low=0.0),
+        stop_window=t.integer("stop_window", d.stop_window, low=1),
+        moments=t.choice("moments", ("vector", "norm"), d.moments),
+        proximal_2_mirrored=t.boolean("proximal_2_mirrored", d.proximal_2_mirrored),
+        distal_wall_thickness_m=wall,
+        linear_solver=t.choice("linear_solver", ("auto", "cholmod", "superlu"), d.linear_solver),
+    )
+    t.done()
+    if out.hole_diameter_m >= out.link_width_m:
+        raise SpecError(f"{t._name('hole_diameter_m')}: must be smaller than link_width_m "
+                        f"({out.link_width_m}), got {out.hole_diameter_m}")
+    return out
+
+
 def parse_spec(data: dict, source: str = "") -> Spec:
     top = _Table(data, "")
     name = top.raw("name", "unnamed")
@@ -340,14 +439,16 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     req = _parse_requirements(top.table("requirements"))
     ref = LengthDesign.from_dict(top.raw("reference_design"), "reference_design")
     lp = _parse_length_problem(top.table("length_problem", {}))
-    # later stages (topology, Monte Carlo) own their tables; keep them raw here
+    material = _parse_material(top.table("material"))
+    topo = _parse_topology(top.table("topology", {}))
     extra = {}
-    for key in ("material", "topology", "montecarlo"):
+    for key in ("montecarlo",):  # later stages own their tables
         if key in top.data:
             extra[key] = top.raw(key)
     top.done()
     return Spec(name=name, robot=robot, camera=camera, requirements=req,
-                reference_design=ref, length_problem=lp, source=source, extra=extra)
+                reference_design=ref, length_problem=lp, material=material, topology=topo,
+                source=source, extra=extra)
 
 
 def load_spec(path=None) -> Spec:

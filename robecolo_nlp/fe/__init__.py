@@ -1,0 +1,1 @@
+"""Finite elements for the proximal links: mesh -> element -> assembly -> solve."""

@@ -1,0 +1,185 @@
+"""A proximal link as a finite-element model condensed on its joints.
+
+Flow: GridMesh + tie groups -> reduced DOFs (rim nodes slaved to 3-DOF masters,
+master A clamped) -> assembly operator P with K_red.data = P @ w, w_e the SIMP
+weight of element e -> one sparse Cholesky factorisation -> compliance of the
+master B (3x3 at unit Young's modulus; C(E) = C1 / E exactly, SIMP being
+linear in E) and its exact sensitivities by the adjoint method (the problem
+is self-adjoint: dC_ab/dw_e = -x_a,e^T K_e x_b,e).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .q4 import element_stiffness
+
+try:  # CHOLMOD through cvxopt's wheel: reuses the symbolic analysis
+    import cvxopt
+    import cvxopt.cholmod
+
+    HAVE_CHOLMOD = True
+except ImportError:  # pragma: no cover - exercised where cvxopt is absent
+    HAVE_CHOLMOD = False
+
+
+@dataclass
+class TieGroup:
+    nodes: np.ndarray
+    centre: np.ndarray
+    clamped: bool
+
+
+class CondensedLink:
+    """FE model of one link with two rigid joints, A clamped, B loaded."""
+
+    def __init__(self, mesh, tie_a: TieGroup, tie_b: TieGroup, nu=0.3, thickness=0.05,
+                 linear_solver="auto"):
+        self.mesh = mesh
+        self.ke = element_stiffness(nu, thickness)
+        self.linear_solver = ("cholmod" if HAVE_CHOLMOD else "superlu") \
+            if linear_solver == "auto" else linear_solver
+        if self.linear_solver == "cholmod" and not HAVE_CHOLMOD:
+            raise ValueError("linear_solver 'cholmod' needs the cvxopt package")
+        self._build_reduction(tie_a, tie_b)
+        self._build_assembly()
+        self._symbolic = None
+        self.stats = {"factorisations": 0, "factor_s": 0.0}
+
+    # ------------------------------------------------------------------
+    def _build_reduction(self, tie_a, tie_b):
+        """T: full DOFs -> reduced DOFs, as up to 3 (column, coefficient) pairs."""
+        n_nodes = self.mesh.n_nodes
+        role = np.zeros(n_nodes, int)  # 0 free, 1 tied to A, 2 tied to B
+        role[tie_a.nodes] = 1
+        role[tie_b.nodes] = 2
+        free_nodes = np.nonzero(role == 0)[0]
+        n_free = 2 * free_nodes.size
+        self.n_reduced = n_free + 3  # + master B (u_x, u_y, theta)
+        self.master_b = np.arange(n_free, n_free + 3)
+        cols = np.full((2 * n_nodes, 3), -1, int)
+        coef = np.zeros((2 * n_nodes, 3))
+        cols[2 * free_nodes, 0] = np.arange(0, n_free, 2)
+        cols[2 * free_nodes + 1, 0] = np.arange(1, n_free, 2)
+        coef[2 * free_nodes, 0] = 1.0
+        coef[2 * free_nodes + 1, 0] = 1.0
+        nb = tie_b.nodes
+        rel = self.mesh.node_xy[nb] - tie_b.centre
+        mb = self.master_b
+        # u_x = U_x - theta * ry ; u_y = U_y + theta * rx
+        cols[2 * nb, :2] = [mb[0], mb[2]]
+        coef[2 * nb, 0], coef[2 * nb, 1] = 1.0, -rel[:, 1]
+        cols[2 * nb + 1, :2] = [mb[1], mb[2]]
+        coef[2 * nb + 1, 0], coef[2 * nb + 1, 1] = 1.0, rel[:, 0]
+        # nodes tied to the clamped master A keep cols = -1: zero displacement
+        self.t_cols, self.t_coef = cols, coef
+        rows = np.repeat(np.arange(2 * n_nodes), 3)
+        keep = cols.ravel() >= 0
+        self.T = sp.csr_matrix((coef.ravel()[keep], (rows[keep], cols.ravel()[keep])),
+                               shape=(2 * n_nodes, self.n_reduced))
+
+    def _build_assembly(self):
+        """P (nnz_lower x n_el): lower-triangle data of K_red = P @ w."""
+        edofs = self.mesh.element_dofs()                      # (n_el, 8)
+        n_el = edofs.shape[0]
+        a_idx, b_idx = np.meshgrid(np.arange(8), np.arange(8), indexing="ij")
+        a_idx, b_idx = a_idx.ravel(), b_idx.ravel()
+        ke_vals = self.ke[a_idx, b_idx]                       # (64,)
+        gi = edofs[:, a_idx]                                  # (n_el, 64) full rows
+        gj = edofs[:, b_idx]
+        ci, wi = self.t_cols[gi], self.t_coef[gi]             # (n_el, 64, 3)
+        cj, wj = self.t_cols[gj], self.t_coef[gj]
+        r = np.broadcast_to(ci[:, :, :, None], ci.shape + (3,))
+        c = np.broadcast_to(cj[:, :, None, :], cj.shape[:2] + (3, 3))
+        v = wi[:, :, :, None] * wj[:, :, None, :] * ke_vals[None, :, None, None]
+        e = np.broadcast_to(np.arange(n_el)[:, None, None, None], v.shape)
+        keep = (r >= 0) & (c >= 0) & (r >= c) & (v != 0)
+        r, c, v, e = r[keep], c[keep], v[keep], e[keep]
+        key = r.astype(np.int64) * self.n_reduced + c
+        uniq, pos = np.unique(key, return_inverse=True)
+        self.k_rows = (uniq // self.n_reduced).astype(np.int64)
+        self.k_cols = (uniq % self.n_reduced).astype(np.int64)
+        self.P = sp.csr_matrix((v, (pos, e)), shape=(uniq.size, n_el))
+        self.P.sum_duplicates()
+        self.edofs = edofs
+
+    # ------------------------------------------------------------------
+    def stiffness(self, weights):
+        """Reduced stiffness (unit E) for element weights w, lower triangle."""
+        data = self.P @ weights
+        return sp.csc_matrix((data, (self.k_rows, self.k_cols)),
+                             shape=(self.n_reduced, self.n_reduced))
+
+    def _solve(self, weights, rhs):
+        t0 = time.perf_counter()
+        data = self.P @ weights
+        if self.linear_solver == "cholmod":
+            k = cvxopt.spmatrix(data, self.k_rows, self.k_cols,
+                                (self.n_reduced, self.n_reduced))
+            if self._symbolic is None:
+                cvxopt.cholmod.options["supernodal"] = 2
+                self._symbolic = cvxopt.cholmod.symbolic(k, uplo="L")
+            factor = self._symbolic
+            cvxopt.cholmod.numeric(k, factor)
+            b = cvxopt.matrix(np.asfortranarray(rhs))
+            cvxopt.cholmod.solve(factor, b)
+            x = np.array(b).reshape(rhs.shape)
+        else:
+            low = sp.csc_matrix((data, (self.k_rows, self.k_cols)),
+                                shape=(self.n_reduced, self.n_reduced))
+            full = low + sp.tril(low, -1).T
+            import scipy.sparse.linalg as spla
+
+            x = spla.splu(full.tocsc()).solve(rhs)
+        self.stats["factorisations"] += 1
+        self.stats["factor_s"] += time.perf_counter() - t0
+        return x
+
+    def analyse(self, weights, sensitivities=True):
+        """Compliance of master B (3x3, unit E) and d C / d w (n_el, 3, 3)."""
+        rhs = np.zeros((self.n_reduced, 3))
+        rhs[self.master_b, [0, 1, 2]] = 1.0
+        x = self._solve(weights, rhs)
+        comp = x[self.master_b, :]
+        comp = 0.5 * (comp + comp.T)
+        if not sensitivities:
+            return comp, None
+        u_full = self.T @ x                                   # (n_full, 3)
+        ue = u_full[self.edofs]                                # (n_el, 8, 3)
+        kue = np.einsum("ij,ejb->eib", self.ke, ue)
+        dcomp = -np.einsum("eia,eib->eab", ue, kue)
+        return comp, dcomp
+
+    def displacements(self, weights, load):
+        """Full nodal displacement field (unit E) for a load (Fx, Fy, Mz) at B."""
+        rhs = np.zeros((self.n_reduced, 1))
+        rhs[self.master_b, 0] = load
+        return (self.T @ self._solve(weights, rhs)).reshape(-1, 2)
+
+
+def link_model(domain, h=0.001, nu=0.3, linear_solver="auto"):
+    """Mesh a LinkDomain and condense it on its joints (A clamped, B loaded)."""
+    mesh = domain.mesh(h)
+    rim_a, ca = domain.rim_nodes(mesh, "A")
+    rim_b, cb = domain.rim_nodes(mesh, "B")
+    model = CondensedLink(mesh, TieGroup(rim_a, ca, True), TieGroup(rim_b, cb, False), nu,
+                          domain.thickness, linear_solver)
+    return model
+
+
+def density_filter(centres, radius, h):
+    """Row-normalised cone filter H (n_el x n_el): rho_tilde = H rho."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(centres)
+    # the sparse distance matrix omits the zero self-distances: add them
+    d = tree.sparse_distance_matrix(tree, radius, output_type="coo_matrix")
+    diag = np.arange(centres.shape[0])
+    hmat = sp.csr_matrix((np.r_[radius - d.data, np.full(diag.size, radius)],
+                          (np.r_[d.row, diag], np.r_[d.col, diag])),
+                         shape=(centres.shape[0],) * 2)
+    s = np.asarray(hmat.sum(axis=1)).ravel()
+    return sp.diags(1.0 / s) @ hmat

@@ -1,0 +1,104 @@
+"""The link FE model against beam theory, mesh convergence and finite differences."""
+import numpy as np
+import pytest
+
+from robecolo_nlp.fe.link import CondensedLink, TieGroup, density_filter
+from robecolo_nlp.fe.mesh import LinkDomain, rectangle_mesh
+
+NU = 0.3
+
+
+def _bar(length, height, h, thickness=0.01):
+    m = rectangle_mesh(length, height, h)
+    x = m.node_xy
+    a = np.nonzero(np.isclose(x[:, 0], 0.0))[0]
+    b = np.nonzero(np.isclose(x[:, 0], length))[0]
+    return m, CondensedLink(m, TieGroup(a, np.array([0.0, 0.0]), True),
+                            TieGroup(b, np.array([length, 0.0]), False), NU, thickness)
+
+
+def _beam_theory(length, height, thickness):
+    e = 1.0
+    area, inertia = thickness * height, thickness * height ** 3 / 12
+    g, kappa = e / (2 * (1 + NU)), 5.0 / 6.0
+    return {"axial": length / (e * area),
+            "bend": length ** 3 / (3 * e * inertia) + length / (kappa * g * area),
+            "rot": length / (e * inertia), "coupling": length ** 2 / (2 * e * inertia)}
+
+
+def test_cantilever_matches_timoshenko_beam():
+    length, height, t = 0.2, 0.02, 0.01
+    m, fe = _bar(length, height, 0.001, t)
+    c, _ = fe.analyse(np.ones(m.n_elements), sensitivities=False)
+    ref = _beam_theory(length, height, t)
+    assert c[0, 0] == pytest.approx(ref["axial"], rel=5e-3)
+    assert c[1, 1] == pytest.approx(ref["bend"], rel=5e-3)
+    assert c[2, 2] == pytest.approx(ref["rot"], rel=5e-3)
+    assert c[1, 2] == pytest.approx(ref["coupling"], rel=5e-3)
+
+
+def test_stubby_beam_needs_the_shear_term():
+    # L/H = 4: Timoshenko's shear term adds 4.9 % to Euler-Bernoulli
+    length, height, t = 0.08, 0.02, 0.01
+    m, fe = _bar(length, height, 0.0005, t)
+    c, _ = fe.analyse(np.ones(m.n_elements), sensitivities=False)
+    timo = _beam_theory(length, height, t)["bend"]
+    eb = length ** 3 / (3 * t * height ** 3 / 12)
+    assert abs(c[1, 1] / timo - 1) < 0.01
+    assert abs(c[1, 1] / eb - 1) > 0.03
+
+
+def test_bending_error_decreases_with_refinement():
+    length, height, t = 0.2, 0.02, 0.01
+    ref = _beam_theory(length, height, t)["bend"]
+    errors = []
+    for h in (0.004, 0.002, 0.001):
+        m, fe = _bar(length, height, h, t)
+        c, _ = fe.analyse(np.ones(m.n_elements), sensitivities=False)
+        errors.append(abs(c[1, 1] / ref - 1))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 4e-3
+
+
+def test_compliance_sensitivities_match_finite_differences(rng):
+    dom = LinkDomain(0.12, width=0.04, hole_diameter=0.02, ring_width=0.003, thickness=0.02)
+    mesh = dom.mesh(0.004)
+    ra, ca_ = dom.rim_nodes(mesh, "A")
+    rb, cb = dom.rim_nodes(mesh, "B")
+    # SuperLU: a direct solve accurate enough for central differences
+    fe = CondensedLink(mesh, TieGroup(ra, ca_, True), TieGroup(rb, cb, False), NU, 0.02,
+                       "superlu")
+    w = rng.uniform(0.2, 1.0, mesh.n_elements)
+    c, dc = fe.analyse(w)
+    for e in rng.choice(mesh.n_elements, 8, replace=False):
+        step = 1e-4
+        wp, wm = w.copy(), w.copy()
+        wp[e] += step
+        wm[e] -= step
+        fd = (fe.analyse(wp, False)[0] - fe.analyse(wm, False)[0]) / (2 * step)
+        np.testing.assert_allclose(dc[e], fd, rtol=1e-5, atol=1e-9 * np.abs(c).max())
+
+
+def test_both_linear_solvers_agree(rng):
+    dom = LinkDomain(0.12, width=0.04, hole_diameter=0.02, ring_width=0.003, thickness=0.02)
+    mesh = dom.mesh(0.004)
+    ra, ca_ = dom.rim_nodes(mesh, "A")
+    rb, cb = dom.rim_nodes(mesh, "B")
+    w = rng.uniform(0.1, 1.0, mesh.n_elements)
+    comps = []
+    for solver in ("superlu", "cholmod"):
+        fe = CondensedLink(mesh, TieGroup(ra, ca_, True), TieGroup(rb, cb, False), NU, 0.02, solver)
+        comps.append(fe.analyse(w, False)[0])
+    np.testing.assert_allclose(comps[0], comps[1], rtol=1e-9)
+
+
+def test_paper_link_mesh_size():
+    mesh = LinkDomain(0.28).mesh(0.001)
+    assert abs(mesh.n_elements - 22152) / 22152 < 0.01  # the paper's 22 152 elements
+
+
+def test_density_filter_rows_sum_to_one_and_preserve_constants(rng):
+    centres = rng.uniform(0, 0.05, (300, 2))
+    h = density_filter(centres, 0.008, 0.001)
+    np.testing.assert_allclose(np.asarray(h.sum(axis=1)).ravel(), 1.0)
+    np.testing.assert_allclose(h @ np.full(300, 0.7), 0.7)
