@@ -114,6 +114,43 @@ def cmd_solve_topology(args):
     return 0
 
 
+def cmd_montecarlo(args):
+    from .montecarlo import RobotDescription, run_montecarlo
+    from .plots import mc_histogram
+    from .results import read_json, write_json
+    from .stiffness import ReliabilityModel
+
+    spec = _spec(args)
+    try:
+        data = read_json(args.design)
+    except FileNotFoundError:
+        raise SpecError(f"--design: no such file {args.design!r} (a solve-topology result)") \
+            from None
+    if data.get("problem") != "topology":
+        raise SpecError(f"{args.design}: not a solve-topology result (problem = "
+                        f"{data.get('problem')!r})")
+    if args.samples < 1:
+        raise SpecError(f"--samples must be >= 1, got {args.samples}")
+    robot = RobotDescription.from_result(data, spec)
+    rel = ReliabilityModel(robot.e_mean, robot.e_std, data.get("moments", "vector"))
+    out = run_montecarlo(robot, args.samples, args.seed, tuple(args.grid), rel)
+    worst = out.pop("_worst")
+    out["design"] = args.design
+    print(f"k = {robot.k:g}: {out['unacceptable']} of {out['samples']} robots exceed "
+          f"{robot.u_max * 1e3:.1f} mm ({100 * out['fraction']:.3f} %, 95 % CI "
+          f"[{100 * out['ci95'][0]:.3f}, {100 * out['ci95'][1]:.3f}] %); paper Table 8: "
+          f"{out['paper_table8']['unacceptable']}; {out['wall_s']:.2f} s")
+    if "taylor_vs_mc" in out:
+        t = out["taylor_vs_mc"]
+        print(f"  Taylor vs Monte Carlo at q*: mean error {100 * t['mean_rel_err']:.2f} %, "
+              f"std error {100 * t['std_rel_err']:.2f} %")
+    if args.plot:
+        mc_histogram(worst, robot.u_max, args.plot, title=f"k = {robot.k:g}")
+    if args.json:
+        write_json(args.json, out)
+    return 0
+
+
 def cmd_run(args):
     from .cascade import run
 
@@ -162,6 +199,17 @@ def build_parser():
                     help="mesh size in m (default: spec, 1 mm); the filter scales with it")
     sp.add_argument("--plot", help="write the link shape(s) (PNG) here")
     sp.set_defaults(func=cmd_solve_topology)
+
+    sp = sub.add_parser("montecarlo", help="NumPy Monte Carlo check of an optimised robot")
+    common(sp)
+    sp.add_argument("--design", required=True, help="a solve-topology result JSON")
+    sp.add_argument("--samples", type=int, default=50_000)
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--grid", type=int, nargs=2, default=[41, 11], metavar=("NX", "NY"),
+                    help="workspace grid, boundary included")
+    sp.add_argument("--json", help="write the report here")
+    sp.add_argument("--plot", help="histogram of the worst deflection (PNG)")
+    sp.set_defaults(func=cmd_montecarlo)
 
     sp = sub.add_parser("run", help="the full RobEcolo cascade into one results folder")
     common(sp)

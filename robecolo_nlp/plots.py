@@ -81,7 +81,8 @@ def link_shapes(mesh, shapes, path, title="Optimised proximal link"):
         ax.set_ylabel("y [mm]", fontsize=8)
         ax.tick_params(labelsize=7)
     axes[-1, 0].set_xlabel("x [mm] (A at 0, B at l1)", fontsize=8)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(title, fontsize=10, y=1.0)
+    fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)
     return path
@@ -95,6 +96,20 @@ def zz1r_versus_k(ks, values, path, paper_ratio=2.0):
     ax.set_title(f"zz1R(k); ratio k=5/k=2: {values[-1] / values[0]:.3f} (paper ~{paper_ratio:g})",
                  fontsize=9)
     ax.grid(alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def mc_histogram(worst, u_max, path, title=""):
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.hist(worst * 1e3, bins=120, color="#8c564b", alpha=0.8)
+    ax.axvline(u_max * 1e3, color="r", lw=1.5, label=f"u_max = {u_max * 1e3:.2f} mm")
+    frac = np.mean(worst > u_max)
+    ax.set_xlabel("worst in-plane deflection over the workspace [mm]")
+    ax.set_ylabel("robots")
+    ax.set_title(f"Monte Carlo {title}: {100 * frac:.3f} % above u_max", fontsize=9)
+    ax.legend(fontsize=8)
     save_figure(fig, path)
     plt.close(fig)
     return path

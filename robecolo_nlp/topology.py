@@ -387,7 +387,10 @@ class TopologyNLP:
         self.m = len(critical)
         self.scale, self.g_scale, self.const = scale, g_scale, const
         self.df = scale * model.inertia_design[model.active]
-        self.f0 = scale * (const + float(model.inertia_design[model.passive].sum()))
+        # constants (m2 l1^2, the passive rings) stay out of f: relative
+        # stopping tests then measure the part the design can change
+        self.f_const = const + float(model.inertia_design[model.passive].sum())
+        self.f0 = 0.0
         self._key = None
         self.evaluations = 0
 
@@ -557,7 +560,7 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             gmax = float(np.max(nlp.constraints(x)[0])) / g_scale
             total_iter += its
             total_evals += nlp.evaluations
-            zz = nlp.objective(x) / scale
+            zz = nlp.objective(x) / scale + nlp.f_const
             history.append({"round": rnd, "penalty": p, "status": status, "iterations": its,
                             "wall_s": wall, "zz1R_kgm2": zz, "max_g": gmax,
                             "n_critical": len(critical), "fe_solves": nlp.evaluations})

@@ -1,0 +1,192 @@
+"""NumPy Monte Carlo checker of an optimised robot (paper Section 6.2, Table 8).
+
+Independent of the optimiser's code path: it starts from the link compliance
+*matrix* written in the topology result, rotates it into each leg with
+explicit 2x2 matrices, assembles K = sum_i u_i u_i^T / c_i and solves for
+every sampled robot (four moduli each) at every configuration of the
+workspace grid, both loads.  A robot is unacceptable when its worst in-plane
+deflection exceeds u_max anywhere on the grid.
+
+Sampling: E ~ N(mean, sd) per link, independent.  Values below
+``floor_fraction * mean`` (physically impossible, P = Phi(-6.25 * 0.95) ~ 1e-9
+for beech) are redrawn: the law is the normal truncated there, and the
+number redrawn is reported.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kinematics import posture
+
+#: paper Table 8: unacceptable robots among 50 000, per k
+PAPER_TABLE8 = {2.0: 160, 3.0: 53, 4.0: 29, 5.0: 10}
+
+
+@dataclass
+class RobotDescription:
+    """What the checker needs, read from a topology result JSON."""
+
+    l0: float
+    l1: float
+    l2: float
+    rectangle: dict
+    working_mode: tuple
+    link_compliance: np.ndarray   # 3x3 at modulus_Pa, link frame
+    modulus_Pa: float
+    distal_area: float
+    mirrored: bool
+    e_mean: float
+    e_std: float
+    u_max: float
+    loads: tuple
+    k: float
+    critical: list
+
+    @classmethod
+    def from_result(cls, data, spec):
+        from .kinematics import WORKING_MODES
+
+        lc = data["link_compliance"]
+        dl = data["distal_link"]
+        d = dl["diameter_m"]
+        wall = dl.get("wall_thickness_m")
+        area = math.pi * d * d / 4 if wall is None else math.pi * (d * d - (d - 2 * wall) ** 2) / 4
+        mat = data["material"]
+        return cls(
+            l0=data["lengths"]["l0"], l1=data["lengths"]["l1"], l2=data["lengths"]["l2"],
+            rectangle=data["workspace_rectangle"],
+            working_mode=WORKING_MODES[data["working_mode"]],
+            link_compliance=np.array(lc["matrix"]), modulus_Pa=lc["modulus_Pa"],
+            distal_area=area, mirrored=data["proximal_2_mirrored"],
+            e_mean=mat["E_mean_Pa"], e_std=mat["E_std_Pa"],
+            u_max=data["verification"]["u_max_m"],
+            loads=tuple((f[0], f[1]) for f in spec.requirements.loads_N), k=data["k"],
+            critical=data.get("critical_configurations", []))
+
+
+def sample_moduli(rng, n, mean, std, floor_fraction=0.05):
+    """(4, n) moduli: normal, redrawn below floor_fraction * mean."""
+    e = rng.normal(mean, std, (4, n))
+    floor = floor_fraction * mean
+    redrawn = 0
+    bad = e <= floor
+    while bad.any():
+        redrawn += int(bad.sum())
+        e[bad] = rng.normal(mean, std, int(bad.sum()))
+        bad = e <= floor
+    return e, redrawn
+
+
+def leg_terms(robot: RobotDescription, x, y):
+    """Per configuration: unit leg directions u_i (2, n) and a_i = u_i^T C_w,i u_i at unit E."""
+    p = posture(np.asarray(x, float), np.asarray(y, float), robot.l0, robot.l1, robot.l2,
+                robot.working_mode)
+    ct = robot.link_compliance[:2, :2] * robot.modulus_Pa   # unit-modulus, translations
+    mirror = np.diag([1.0, -1.0])
+    out = []
+    for k, (wx, wy, ux, uy) in enumerate(((p.w1x, p.w1y, p.u1x, p.u1y),
+                                          (p.w2x, p.w2y, p.u2x, p.u2y))):
+        c_local = mirror @ ct @ mirror if (k == 1 and robot.mirrored) else ct
+        rot = np.stack([np.stack([wx, -wy], -1), np.stack([wy, wx], -1)], -2)  # (n, 2, 2)
+        c_world = rot @ c_local @ np.swapaxes(rot, -1, -2)
+        u = np.stack([ux, uy], -1)                                           # (n, 2)
+        out.append((u, np.einsum("ni,nij,nj->n", u, c_world, u)))
+    return out
+
+
+def worst_deflection(robot, e, x, y, chunk=2048):
+    """Worst |u| over the configurations (x, y) and the loads, per sample (n,)."""
+    (u1, a1), (u2, a2) = leg_terms(robot, x, y)
+    b = robot.l2 / robot.distal_area
+    # entries of the projectors u_i u_i^T, one column per configuration
+    p1 = (u1[:, 0] ** 2, u1[:, 0] * u1[:, 1], u1[:, 1] ** 2)
+    p2 = (u2[:, 0] ** 2, u2[:, 0] * u2[:, 1], u2[:, 1] ** 2)
+    worst = np.empty(e.shape[1])
+    for s0 in range(0, e.shape[1], chunk):
+        ep1, ep2, ed1, ed2 = (e[i, s0:s0 + chunk, None] for i in range(4))
+        k1 = 1.0 / (a1 / ep1 + b / ed1)                                      # (s, n)
+        k2 = 1.0 / (a2 / ep2 + b / ed2)
+        kxx = k1 * p1[0] + k2 * p2[0]
+        kxy = k1 * p1[1] + k2 * p2[1]
+        kyy = k1 * p1[2] + k2 * p2[2]
+        inv_det = 1.0 / (kxx * kyy - kxy * kxy)
+        best = np.zeros(kxx.shape[0])
+        for fx, fy in robot.loads:
+            ux = (kyy * fx - kxy * fy) * inv_det
+            uy = (kxx * fy - kxy * fx) * inv_det
+            best = np.maximum(best, np.max(ux * ux + uy * uy, axis=1))
+        worst[s0:s0 + chunk] = np.sqrt(best)
+    return worst
+
+
+def deflection_norms(robot, e, x, y, force):
+    """|u| at one configuration for every sample (Taylor check)."""
+    (u1, a1), (u2, a2) = leg_terms(robot, np.atleast_1d(x), np.atleast_1d(y))
+    b = robot.l2 / robot.distal_area
+    k1 = 1.0 / (a1[0] / e[0] + b / e[2])
+    k2 = 1.0 / (a2[0] / e[1] + b / e[3])
+    kmat = (k1[:, None, None] * np.outer(u1[0], u1[0])[None]
+            + k2[:, None, None] * np.outer(u2[0], u2[0])[None])
+    rhs = np.broadcast_to(np.asarray(force, float), (e.shape[1], 2))[..., None]
+    return np.linalg.norm(np.linalg.solve(kmat, rhs)[..., 0], axis=1)
+
+
+def wilson_interval(count, n, z=1.959963984540054):
+    p = count / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11),
+                   reliability=None):
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    e, redrawn = sample_moduli(rng, samples, robot.e_mean, robot.e_std)
+    r = robot.rectangle
+    gx, gy = np.meshgrid(np.linspace(r["x_min"], r["x_max"], grid[0]),
+                         np.linspace(r["y_min"], r["y_max"], grid[1]))
+    worst = worst_deflection(robot, e, gx.ravel(), gy.ravel())
+    t_mc = time.perf_counter() - t0
+    bad = int(np.sum(worst > robot.u_max))
+    lo, hi = wilson_interval(bad, samples)
+    out = {
+        "samples": samples, "seed": seed, "grid": list(grid), "grid_points": int(gx.size),
+        "loads": [list(f) for f in robot.loads], "k": robot.k, "u_max_m": robot.u_max,
+        "unacceptable": bad, "fraction": bad / samples, "ci95": [lo, hi], "ci_method": "Wilson",
+        "redrawn_moduli": redrawn, "truncation": "normal redrawn below 0.05 * mean",
+        "worst_deflection_m": {"mean": float(worst.mean()), "std": float(worst.std()),
+                               "p99": float(np.quantile(worst, 0.99)),
+                               "max": float(worst.max())},
+        "bounds_implied_by_k": {"chebyshev_two_sided": 1.0 / robot.k ** 2 if robot.k else 1.0,
+                                "cantelli_one_sided": 1.0 / (1.0 + robot.k ** 2)},
+        "paper_table8": {"unacceptable": PAPER_TABLE8.get(float(robot.k)),
+                         "fraction": (PAPER_TABLE8[float(robot.k)] / 50_000)
+                         if float(robot.k) in PAPER_TABLE8 else None},
+        "mc_wall_s": t_mc,
+    }
+    if reliability is not None and robot.critical:
+        rows = []
+        for q in robot.critical:
+            f = q["force_N"][:2]
+            norms = deflection_norms(robot, e, q["x"], q["y"], f)
+            (u1, a1), (u2, a2) = leg_terms(robot, np.atleast_1d(q["x"]), np.atleast_1d(q["y"]))
+            units = np.array([u1[0, 0], u1[0, 1], u2[0, 0], u2[0, 1]]).reshape(4, 1)
+            m, s = reliability.evaluate(a1, a2, robot.l2 / robot.distal_area, units, f)
+            rows.append({"x": q["x"], "y": q["y"], "load": q["load"],
+                         "taylor_mean_m": float(m[0]), "mc_mean_m": float(norms.mean()),
+                         "taylor_std_m": float(s[0]), "mc_std_m": float(norms.std()),
+                         "mc_fraction_above_ud": float(np.mean(norms > m[0] + robot.k * s[0]))})
+        out["taylor_vs_mc"] = {
+            "configurations": rows,
+            "mean_rel_err": max(abs(r_["taylor_mean_m"] / r_["mc_mean_m"] - 1) for r_ in rows),
+            "std_rel_err": max(abs(r_["taylor_std_m"] / r_["mc_std_m"] - 1) for r_ in rows),
+        }
+    out["wall_s"] = time.perf_counter() - t0
+    out["_worst"] = worst
+    return out
