@@ -10,12 +10,17 @@ import time
 from pathlib import Path
 
 from .lengths_api import check_design, solve_design
-from .plots import workspace_map
+from .montecarlo import RobotDescription, run_montecarlo
+from .plots import link_shapes, mc_histogram, workspace_map, zz1r_versus_k
+from .stiffness import ReliabilityModel
+from .topology import Lengths
+from .topology_api import solve_k_values, with_element_size, write_topology
 from .results import write_json, write_text
 from .solvers import load_solver_config
 
 
-def run(spec, out_dir, quick=False, solver_path="solvers_config/ipopt.toml", log=print):
+def run(spec, out_dir, quick=False, solver_path="solvers_config/ipopt.toml", log=print,
+        topology_solver_path=None, topology_lengths="optimised", samples=None):
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
@@ -47,14 +52,56 @@ def run(spec, out_dir, quick=False, solver_path="solvers_config/ipopt.toml", log
     log(f"    verified A = {lengths['footprint_m2']:.5f} m^2 "
         f"(paper design under the same model: {paper['footprint_m2']:.4f} m^2)")
 
+    t0 = time.perf_counter()
+    if quick:
+        spec = with_element_size(spec, 0.004)
+    k_values = spec.topology.k_values
+    if topology_lengths == "paper":
+        tl = Lengths(d.l0, d.l1, d.l2, paper["rectangle"], "paper")
+    else:
+        tl = Lengths(rd.l0, rd.l1, rd.l2, lengths["verification"]["rectangle"], "optimised")
+    log(f"[3] topology of the proximal links, k = {', '.join(f'{k:g}' for k in k_values)} "
+        f"({tl.source} lengths l = ({tl.l0:.4f}, {tl.l1:.4f}, {tl.l2:.4f}) m)")
+    tcfg = load_solver_config(topology_solver_path or solver_path)
+    model, topo = solve_k_values(spec, tl, k_values, tcfg, log=lambda m: log("    " + m))
+    topo_data = []
+    for res in topo:
+        data = write_topology(out / f"topology_k{res.k:g}.json", spec, tl, res, model)
+        topo_data.append(data)
+        log(f"    k = {res.k:g}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2 (zz1 = "
+            f"{data['zz1_kgm2']:.5f}), satisfied on {data['verification']['grid_points']} "
+            f"configurations: {data['verification']['satisfied']}")
+    link_shapes(model.mesh, [(r.k, r.rho_physical) for r in topo], out / "links.png")
+    zz1r_versus_k([r.k for r in topo], [r.zz1R for r in topo], out / "zz1r_vs_k.png")
+    summary["stages"]["topology"] = {"wall_s": time.perf_counter() - t0}
+
+    t0 = time.perf_counter()
+    n_samples = samples or (10_000 if quick else 50_000)
+    log(f"[4] Monte Carlo: {n_samples} robots per design, whole workspace grid, both loads")
+    mc_data = []
+    for data in topo_data:
+        robot = RobotDescription.from_result(data, spec)
+        rel = ReliabilityModel(robot.e_mean, robot.e_std, data["moments"])
+        mc = run_montecarlo(robot, n_samples, seed=0, reliability=rel)
+        worst = mc.pop("_worst")
+        mc["design"] = f"topology_k{data['k']:g}.json"
+        write_json(out / f"montecarlo_k{data['k']:g}.json", mc)
+        mc_histogram(worst, robot.u_max, out / f"montecarlo_k{data['k']:g}.png",
+                     title=f"k = {data['k']:g}")
+        mc_data.append(mc)
+        log(f"    k = {data['k']:g}: {mc['unacceptable']} / {n_samples} unacceptable "
+            f"({100 * mc['fraction']:.3f} %); Taylor std error "
+            f"{100 * mc['taylor_vs_mc']['std_rel_err']:.1f} %")
+    summary["stages"]["montecarlo"] = {"wall_s": time.perf_counter() - t0}
+
     summary["wall_s"] = time.perf_counter() - t_all
-    write_text(out / "summary.md", _markdown(paper, lengths, summary))
+    write_text(out / "summary.md", _markdown(paper, lengths, summary, topo_data, mc_data))
     write_json(out / "summary.json", summary)
     log(f"done in {summary['wall_s']:.1f} s; results in {out}/")
     return summary
 
 
-def _markdown(paper, lengths, summary):
+def _markdown(paper, lengths, summary, topo=(), mc=()):
     d, p = lengths["design"], paper["design"]
     c, pc = d["camera"], p["camera"]
     rows = [
@@ -82,7 +129,43 @@ def _markdown(paper, lengths, summary):
         f"Solver: {lengths['solver']['backend']}/{lengths['solver']['plugin']} "
         f"({lengths['solver']['status']}), {lengths['solver']['iterations']} iterations.",
         "",
-        f"Total wall time {summary['wall_s']:.1f} s.",
-        "",
     ]
+    if topo:
+        z2 = topo[0]["zz1R_kgm2"]
+        rows += [
+            "## Topology of the proximal links (paper Fig. 7)",
+            "",
+            f"Lengths: {topo[0]['lengths']['source']}; {topo[0]['n_elements']} Q4 elements.",
+            "",
+            "| k | zz1R [kg m^2] | zz1R / zz1R(k=2) | zz1 [kg m^2] | link mass [kg] | max u_d [mm] "
+            "| satisfied | discreteness | iterations | wall [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for t in topo:
+            rows.append(
+                f"| {t['k']:g} | {t['zz1R_kgm2']:.5f} | {t['zz1R_kgm2'] / z2:.3f} | "
+                f"{t['zz1_kgm2']:.5f} | {t['link_mass_kg']:.3f} | "
+                f"{max(t['verification']['max_ud_m'].values()) * 1e3:.4f} | "
+                f"{t['verification']['satisfied']} | {t['discreteness']:.3f} | "
+                f"{t['solver']['iterations']} | {t['solver']['wall_s']:.1f} |")
+        rows += ["", "Paper: zz1R about doubles from k = 2 to k = 5.", ""]
+    if mc:
+        rows += [
+            "## Monte Carlo (paper Table 8)",
+            "",
+            "| k | samples | unacceptable | fraction [%] | 95 % CI [%] | paper count | "
+            "paper [%] | Chebyshev 1/k^2 [%] | Taylor mean err [%] | Taylor std err [%] |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for m in mc:
+            p8 = m["paper_table8"]
+            rows.append(
+                f"| {m['k']:g} | {m['samples']} | {m['unacceptable']} | {100 * m['fraction']:.3f} | "
+                f"[{100 * m['ci95'][0]:.3f}, {100 * m['ci95'][1]:.3f}] | {p8['unacceptable']} | "
+                f"{100 * p8['fraction']:.2f} | {100 * m['bounds_implied_by_k']['chebyshev_two_sided']:.1f} | "
+                f"{100 * m['taylor_vs_mc']['mean_rel_err']:.2f} | "
+                f"{100 * m['taylor_vs_mc']['std_rel_err']:.1f} |")
+        rows.append("")
+    stages = ", ".join(f"{k} {v['wall_s']:.1f} s" for k, v in summary["stages"].items())
+    rows += [f"Total wall time {summary['wall_s']:.1f} s ({stages}).", ""]
     return "\n".join(rows)

@@ -154,7 +154,9 @@ def cmd_montecarlo(args):
 def cmd_run(args):
     from .cascade import run
 
-    run(_spec(args), args.out, quick=args.quick, solver_path=args.solver)
+    run(_spec(args), args.out, quick=args.quick, solver_path=args.solver,
+        topology_solver_path=args.topology_solver, topology_lengths=args.topology_lengths,
+        samples=args.samples)
     return 0
 
 
@@ -217,6 +219,12 @@ def build_parser():
     sp.add_argument("--quick", action="store_true", help="coarse version (about a minute)")
     sp.add_argument("--solver", default="solvers_config/ipopt.toml",
                     help="solver settings TOML for the NLPs")
+    sp.add_argument("--topology-solver", default=None,
+                    help="solver settings TOML for the topology stage (default: --solver)")
+    sp.add_argument("--topology-lengths", choices=("optimised", "paper"), default="optimised",
+                    help="lengths fed to the topology stage")
+    sp.add_argument("--samples", type=int, default=None,
+                    help="Monte Carlo robots per design (default 50 000; 10 000 with --quick)")
     sp.set_defaults(func=cmd_run)
     return p
 
