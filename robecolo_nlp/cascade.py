@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from .lengths_api import check_design, solve_design
+from .manufacture import export_outline, manufacturable_level
 from .montecarlo import RobotDescription, run_montecarlo
 from .plots import link_shapes, mc_histogram, workspace_map, zz1r_versus_k
 from .stiffness import ReliabilityModel
@@ -72,6 +73,14 @@ def run(spec, out_dir, quick=False, solver_path="solvers_config/ipopt.toml", log
             f"{data['zz1_kgm2']:.5f}), satisfied on {data['verification']['grid_points']} "
             f"configurations: {data['verification']['satisfied']}")
     link_shapes(model.mesh, [(r.k, r.rho_physical) for r in topo], out / "links.png")
+    for res, data in zip(topo, topo_data):
+        level, rep = manufacturable_level(spec, tl, model, res.rho_physical, res.k)
+        export_outline(model.mesh, res.rho_physical, out / f"link_k{res.k:g}", level)
+        rep["files"] = [f"link_k{res.k:g}.dxf", f"link_k{res.k:g}.svg"]
+        data["manufacturable"] = rep
+        write_json(out / f"manufacture_k{res.k:g}.json", rep)
+        log(f"    k = {res.k:g}: 0/1 link (threshold {level:g}) -> DXF/SVG; re-analysed max u_d "
+            f"{rep['max_ud_m'] * 1e3:.4f} mm, margin {100 * rep['margin_rel']:.1f} %")
     zz1r_versus_k([r.k for r in topo], [r.zz1R for r in topo], out / "zz1r_vs_k.png")
     summary["stages"]["topology"] = {"wall_s": time.perf_counter() - t0}
 
@@ -148,7 +157,17 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
                 f"{max(t['verification']['max_ud_m'].values()) * 1e3:.4f} | "
                 f"{t['verification']['satisfied']} | {t['discreteness']:.3f} | "
                 f"{t['solver']['iterations']} | {t['solver']['wall_s']:.1f} |")
-        rows += ["", "Paper: zz1R about doubles from k = 2 to k = 5.", ""]
+        rows += ["", "Paper: zz1R about doubles from k = 2 to k = 5.", "",
+                 "Manufacturable links (0/1 threshold, outline as DXF/SVG in mm, re-analysed):", "",
+                 "| k | threshold | solid fraction | max u_d [mm] | margin to u_max | files |",
+                 "|---|---|---|---|---|---|"]
+        for t in topo:
+            mf = t.get("manufacturable")
+            if mf:
+                rows.append(f"| {t['k']:g} | {mf['threshold']:g} | {mf['solid_fraction']:.3f} | "
+                            f"{mf['max_ud_m'] * 1e3:.4f} | {100 * mf['margin_rel']:.1f} % | "
+                            f"{', '.join(mf['files'])} |")
+        rows.append("")
     if mc:
         rows += [
             "## Monte Carlo (paper Table 8)",

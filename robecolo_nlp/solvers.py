@@ -108,6 +108,46 @@ def parse_solver_config(data, source=""):
     return SolverConfig(backend, plugin, tuple(problems), options, source)
 
 
+NLOPT_OPTIONS = {"maxeval": int, "ftol_rel": float, "xtol_rel": float, "ftol_abs": float,
+                 "maxtime": float, "inner_maxeval": float, "verbosity": float}
+
+
+def validate_options(cfg: SolverConfig):
+    """Let the solver itself check the pass-through options, early and clearly.
+
+    CasADi validates names and types when a solver is constructed: build one on
+    a one-variable NLP and turn its complaint into a SpecError that names the
+    file.  NLopt options are checked against the ones this library forwards.
+    """
+    where = cfg.source or "solver file"
+    if cfg.backend == "casadi":
+        import casadi as ca
+
+        x = ca.MX.sym("x")
+        try:
+            ca.nlpsol("validate_options", cfg.plugin, {"x": x, "f": x * x}, cfg.options)
+        except RuntimeError as exc:
+            reason = [ln for ln in str(exc).splitlines() if ln.strip()][-1]
+            raise SpecError(f"{where}: [options] rejected by casadi/{cfg.plugin}: {reason.strip()} "
+                            f"(list them with: python -c \"import casadi; "
+                            f"casadi.nlpsol_options('{cfg.plugin}')\")") from None
+    elif cfg.backend == "nlopt":
+        opts = cfg.options.get("nlopt", {})
+        unknown = sorted(set(cfg.options) - {"nlopt"})
+        if unknown:
+            raise SpecError(f"{where}: [options] for nlopt go in [options.nlopt]; "
+                            f"unexpected {unknown}")
+        for key, value in opts.items():
+            kind = NLOPT_OPTIONS.get(key)
+            if kind is None:
+                raise SpecError(f"{where}: options.nlopt.{key} is not supported; allowed: "
+                                f"{', '.join(sorted(NLOPT_OPTIONS))}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    (kind is int and not isinstance(value, int)):
+                raise SpecError(f"{where}: options.nlopt.{key} must be "
+                                f"{'an integer' if kind is int else 'a number'}, got {value!r}")
+
+
 def load_solver_config(path):
     path = Path(path)
     if not path.exists() and (SOLVER_CONFIG_DIR / path.name).exists():
@@ -120,7 +160,9 @@ def load_solver_config(path):
         raise SpecError(f"solver file not found: {path}; shipped files: {shipped}") from None
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path}: not valid TOML: {exc}") from None
-    return parse_solver_config(data, str(path))
+    cfg = parse_solver_config(data, str(path))
+    validate_options(cfg)
+    return cfg
 
 
 def default_solver(kind="lengths"):

@@ -255,8 +255,8 @@ class TopologySpec:
     max_iter_per_stage: int = 200
     max_exchange_rounds: int = 4
     constraint_margin: float = 2e-3
-    stop_rel_change: float = 2e-4
-    stop_window: int = 5
+    stop_rel_change: float = 1e-3
+    stop_window: int = 10
     moments: str = "vector"
     proximal_2_mirrored: bool = True
     distal_wall_thickness_m: float | None = None

@@ -62,3 +62,24 @@ def test_help_for_every_command():
         proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],
                               capture_output=True, text=True, cwd=ROOT)
         assert proc.returncode == 0 and "usage" in proc.stdout
+
+
+def test_api_example_script_runs():
+    proc = subprocess.run([sys.executable, str(ROOT / "problems" / "example_api.py")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Monte Carlo:" in proc.stdout and "satisfied True" in proc.stdout
+
+
+def test_help_for_the_new_commands():
+    for cmd in ("solve-topology", "montecarlo", "run"):
+        proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],
+                              capture_output=True, text=True, cwd=ROOT)
+        assert proc.returncode == 0 and "usage" in proc.stdout
+
+
+def test_montecarlo_refuses_a_lengths_file(tmp_path, capsys):
+    f = tmp_path / "l.json"
+    f.write_text('{"problem": "lengths"}')
+    assert main(["montecarlo", "--design", str(f)]) == 2
+    assert "not a solve-topology result" in capsys.readouterr().err

@@ -12,7 +12,7 @@ PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, 
 
 # produced by this code at 4 mm (IPOPT L-BFGS, casadi 3.8.2, CHOLMOD); the
 # optimum is flat, so the tolerances are those of the stopping rule
-REGRESSION = {2.0: 0.005929, 3.0: 0.006000, 5.0: 0.006153}
+REGRESSION = {2.0: 0.005943, 3.0: 0.006035, 5.0: 0.006169}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,120 @@
+"""One injectable runner for sweeps: serial, local processes, or a dask cluster.
+
+A sweep is ``runner.map(function, items)`` with a picklable module-level
+function; results come back in the order of ``items``.  ``make_runner``
+picks the runner by name; ``"dask"`` connects to the scheduler at
+``address`` or ``$DASK_SCHEDULER_ADDRESS`` and otherwise starts a local
+cluster (``distributed.Client()``), so the same sweep scales out beyond one
+machine by setting one variable.
+"""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+
+class SerialRunner:
+    name = "serial"
+
+    def map(self, function, items):
+        return [function(item) for item in items]
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class ProcessRunner(SerialRunner):
+    name = "processes"
+
+    def __init__(self, workers=None):
+        self.pool = ProcessPoolExecutor(max_workers=workers)
+
+    def map(self, function, items):
+        return list(self.pool.map(function, items))
+
+    def close(self):
+        self.pool.shutdown()
+
+
+class DaskRunner(SerialRunner):
+    name = "dask"
+
+    def __init__(self, address=None, workers=None, threads_per_worker=1):
+        from distributed import Client
+
+        address = address or os.environ.get("DASK_SCHEDULER_ADDRESS")
+        if address:
+            self.client = Client(address)
+        else:
+            self.client = Client(n_workers=workers, threads_per_worker=threads_per_worker,
+                                 processes=True, dashboard_address=None)
+        self.address = self.client.scheduler.address
+
+    def map(self, function, items):
+        items = list(items)
+        futures = self.client.map(function, items, pure=False)
+        return self.client.gather(futures)
+
+    def close(self):
+        self.client.close()
+
+
+RUNNERS = {"serial": SerialRunner, "processes": ProcessRunner, "dask": DaskRunner}
+
+
+def make_runner(name="serial", **options):
+    if name not in RUNNERS:
+        from .errors import SpecError
+
+        raise SpecError(f"runner {name!r} is not available; choose one of "
+                        f"{', '.join(map(repr, RUNNERS))}")
+    return RUNNERS[name](**options)
+
+
+# --------------------------------------------------------------------------
+# sweeps shipped with the library
+# --------------------------------------------------------------------------
+
+def topology_case(case):
+    """One topology solve (module-level, so any runner can ship it).
+
+    ``case`` = dict(spec_path, lengths (l0, l1, l2, rectangle), k, element_size,
+    solver, e_std (optional: a material sweep)).  Returns a small dict.
+    """
+    from dataclasses import replace
+
+    from .solvers import load_solver_config
+    from .spec import load_spec
+    from .topology import Lengths, solve_topology
+    from .topology_api import with_element_size
+
+    spec = with_element_size(load_spec(case.get("spec_path")), case["element_size"])
+    if "e_std" in case:
+        spec = replace(spec, material=replace(spec.material, E_std_Pa=case["e_std"]))
+    l0, l1, l2, rect = case["lengths"]
+    res = solve_topology(spec, Lengths(l0, l1, l2, rect), case["k"],
+                         load_solver_config(case["solver"]), log=lambda *a: None)
+    return {"k": case["k"], "e_std": spec.material.E_std_Pa, "zz1R_kgm2": res.zz1R,
+            "zz1_kgm2": res.zz1, "satisfied": res.verification["satisfied"],
+            "max_ud_m": max(res.verification["max_ud_m"].values())}
+
+
+def lengths_start(case):
+    """One start of the link-length problem (a multi-start sweep)."""
+    from . import constraints as cons
+    from .lengths_problem import solve_from
+    from .solvers import load_solver_config
+    from .spec import LengthDesign, load_spec
+
+    spec = load_spec(case.get("spec_path"))
+    params = cons.ModelParameters.from_spec(spec)
+    res = solve_from(spec, params, load_solver_config(case["solver"]),
+                     LengthDesign.from_dict(case["start"]), log=lambda *a: None)
+    return {"footprint_m2": res.footprint_m2, "success": res.success,
+            "status": res.solver["status"], "design": res.design.to_dict()}
