@@ -23,7 +23,7 @@ PROBLEM_KINDS = ("lengths", "topology")
 #: backend -> plugins this library knows how to drive
 PLUGINS = {
     "casadi": ("ipopt", "sqpmethod"),
-    "pyomo": ("ripopt", "ipopt", "casadi-ipopt"),
+    "pyomo": ("ripopt", "ipopt"),
     "nlopt": ("LD_MMA", "LD_CCSAQ"),
 }
 
@@ -33,7 +33,6 @@ SUPPORTS = {
     ("casadi", "sqpmethod"): ("lengths",),
     ("pyomo", "ripopt"): ("lengths",),
     ("pyomo", "ipopt"): ("lengths",),
-    ("pyomo", "casadi-ipopt"): ("lengths",),
     ("nlopt", "LD_MMA"): ("topology",),
     ("nlopt", "LD_CCSAQ"): ("topology",),
 }
