@@ -4,8 +4,8 @@ A solver file is TOML (read with the standard library, so ``tol = 1e-8`` stays
 a float)::
 
     [solver]
-    backend = "casadi"          # casadi | pyomo | nlopt
-    plugin = "ipopt"            # e.g. ipopt, sqpmethod; ripopt; LD_MMA
+    backend = "casadi"          # casadi | nlopt
+    plugin = "ipopt"            # e.g. ipopt, sqpmethod; LD_MMA
     problems = ["lengths", "topology"]
     [options]                   # handed to the solver untouched
     ipopt = { tol = 1e-8, max_iter = 500 }
@@ -23,7 +23,6 @@ PROBLEM_KINDS = ("lengths", "topology")
 #: backend -> plugins this library knows how to drive
 PLUGINS = {
     "casadi": ("ipopt", "sqpmethod"),
-    "pyomo": ("ripopt", "ipopt"),
     "nlopt": ("LD_MMA", "LD_CCSAQ"),
 }
 
@@ -31,8 +30,6 @@ PLUGINS = {
 SUPPORTS = {
     ("casadi", "ipopt"): ("lengths", "topology"),
     ("casadi", "sqpmethod"): ("lengths",),
-    ("pyomo", "ripopt"): ("lengths",),
-    ("pyomo", "ipopt"): ("lengths",),
     ("nlopt", "LD_MMA"): ("topology",),
     ("nlopt", "LD_CCSAQ"): ("topology",),
 }

@@ -67,3 +67,15 @@ def test_results_record_the_solver_file(spec, params):
     assert Path(res.solver["source"]).name == "ipopt.toml"
     assert res.solver["plugin"] == "ipopt" and "casadi_version" in res.solver
     assert res.solver["options"]["ipopt"]["hessian_approximation"] == "limited-memory"
+
+
+def test_a_failed_solve_is_reported_with_the_solver_status(spec, params):
+    """sqpmethod does not converge on this problem: the failure must say so,
+    with the solver's own status, instead of returning a design."""
+    from robecolo_nlp.errors import SolveError
+
+    with pytest.raises(SolveError) as exc:
+        solve_lengths(spec, params, load_solver_config(SOLVER_CONFIG_DIR / "sqpmethod.toml"),
+                      starts=[spec.reference_design], sampling=(5, 2), log=lambda *a: None)
+    assert exc.value.status and "start 1:" in str(exc.value)
+    assert exc.value.status[0] in str(exc.value)
