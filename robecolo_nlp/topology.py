@@ -138,74 +138,6 @@ class LinkDesignModel:
         return c, (self.filter.T @ dc_drt.T).T, comp
 
 
-class ComplianceCallback(ca.Callback):
-    """CasADi view of the FE solve: rho -> (cxx, cxy, cyy), exact Jacobian.
-
-    One factorisation serves the value and the Jacobian at the same point
-    (cached on the bytes of rho), all configurations and all four moduli.
-    """
-
-    def __init__(self, model: LinkDesignModel, penalty):
-        ca.Callback.__init__(self)
-        self.model, self.penalty = model, penalty
-        self._key, self._val, self._jac = None, None, None
-        self.evaluations = 0
-        self.construct("link_compliance", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 1
-
-    def get_n_out(self):
-        return 1
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self.model.n, 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(3, 1)
-
-    def _ensure(self, rho):
-        key = rho.tobytes()
-        if key != self._key:
-            self._val, self._jac, _ = self.model.compliance(rho, self.penalty)
-            self._key = key
-            self.evaluations += 1
-
-    def eval(self, arg):
-        self._ensure(np.asarray(arg[0]).ravel())
-        return [ca.DM(self._val)]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        outer = self
-
-        class Jacobian(ca.Callback):
-            def __init__(self):
-                ca.Callback.__init__(self)
-                self.construct(name, {"enable_fd": False})
-
-            def get_n_in(self):
-                return 2
-
-            def get_n_out(self):
-                return 1
-
-            def get_sparsity_in(self, i):
-                return ca.Sparsity.dense(outer.model.n, 1) if i == 0 else ca.Sparsity(3, 1)
-
-            def get_sparsity_out(self, i):
-                return ca.Sparsity.dense(3, outer.model.n)
-
-            def eval(self, arg):
-                outer._ensure(np.asarray(arg[0]).ravel())
-                return [ca.DM(outer._jac)]
-
-        self._jacobian = Jacobian()
-        return self._jacobian
-
-
 # --------------------------------------------------------------------------
 # reliability constraints
 # --------------------------------------------------------------------------
@@ -417,20 +349,36 @@ class TopologyNLP:
         return self._c, self._dc
 
 
-class _CallbackFromNLP(ComplianceCallback):
-    """ComplianceCallback over the design variables only (shares the NLP cache)."""
+class ComplianceCallback(ca.Callback):
+    """CasADi view of the FE solve: design densities -> (cxx, cxy, cyy), exact Jacobian.
 
-    def __init__(self, nlp: TopologyNLP):
-        self.nlp = nlp
+    It shares the NLP's cache, so one factorisation serves the value and the
+    Jacobian at a point, every configuration in q* and all four moduli.
+    """
+
+    def __init__(self, nlp: "TopologyNLP"):
         ca.Callback.__init__(self)
+        self.nlp = nlp
         self.construct("link_compliance", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
 
     def get_sparsity_in(self, i):
         return ca.Sparsity.dense(self.nlp.model.n_design, 1)
 
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(3, 1)
+
     def eval(self, arg):
         c, _ = self.nlp.compliance(np.asarray(arg[0]).ravel())
         return [ca.DM(c)]
+
+    def has_jacobian(self):
+        return True
 
     def get_jacobian(self, name, inames, onames, opts):
         outer = self
@@ -447,6 +395,7 @@ class _CallbackFromNLP(ComplianceCallback):
                 return 1
 
             def get_sparsity_in(self, i):
+                # the nominal output (input 1) is not used: structurally empty
                 return ca.Sparsity.dense(outer.nlp.model.n_design, 1) if i == 0 \
                     else ca.Sparsity(3, 1)
 
@@ -457,14 +406,14 @@ class _CallbackFromNLP(ComplianceCallback):
                 _, dc = outer.nlp.compliance(np.asarray(arg[0]).ravel())
                 return [ca.DM(dc)]
 
-        self._jacobian = Jacobian()
+        self._jacobian = Jacobian()  # CasADi keeps no reference to it
         return self._jacobian
 
 
 def _run_ipopt(nlp: TopologyNLP, x0, solver_config, max_iter, stop_opts):
     """IPOPT through nlpsol: the FE solve is a Callback, the rest symbolic."""
     n = nlp.model.n_design
-    cb = _CallbackFromNLP(nlp)
+    cb = ComplianceCallback(nlp)
     x = ca.MX.sym("rho", n)
     g = nlp.g_scale * nlp.G(cb(x))[0]
     f = nlp.f0 + ca.dot(ca.DM(nlp.df), x)
