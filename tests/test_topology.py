@@ -96,3 +96,15 @@ def test_mma_reaches_the_ipopt_design(coarse, solved):
                          model=model, log=lambda *a: None)
     assert res.verification["satisfied"]
     assert res.zz1 == pytest.approx(solved[3.0].zz1, rel=0.02)
+
+
+def test_thresholded_link_is_reanalysed(solved, coarse):
+    from robecolo_nlp.manufacture import manufacturable_level, reanalyse, threshold
+
+    s, model = coarse
+    res = solved[3.0]
+    level, rep = manufacturable_level(s, PAPER, model, res.rho_physical, 3.0)
+    assert rep["holds"] and rep["margin_m"] >= 0 and rep["threshold"] == level
+    # all-void except the rings cannot carry the load: the re-analysis says so
+    ring_only = reanalyse(s, PAPER, model, threshold(np.where(model.passive, 1.0, 0.0)), 3.0)
+    assert not ring_only["holds"]
