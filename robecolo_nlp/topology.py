@@ -102,7 +102,6 @@ class LinkDesignModel:
         self.element_inertia = el_mass * (r2 + t.element_size_m ** 2 / 6.0)
         # zz1 = inertia . rho_tilde = (H^T inertia) . rho: linear in the design
         self.inertia_design = self.filter.T @ self.element_inertia
-        self.mass_design = self.filter.T @ self.element_mass
         # design variables: the non-passive elements (passive ones stay at 1)
         self.active = np.nonzero(~self.passive)[0]
 
@@ -322,12 +321,11 @@ class TopologyNLP:
         # constants (m2 l1^2, the passive rings) stay out of f: relative
         # stopping tests then measure the part the design can change
         self.f_const = const + float(model.inertia_design[model.passive].sum())
-        self.f0 = 0.0
         self._key = None
         self.evaluations = 0
 
     def objective(self, x):
-        return self.f0 + float(self.df @ x)
+        return float(self.df @ x)
 
     def _ensure(self, x):
         key = x.tobytes()
@@ -416,7 +414,7 @@ def _run_ipopt(nlp: TopologyNLP, x0, solver_config, max_iter, stop_opts):
     cb = ComplianceCallback(nlp)
     x = ca.MX.sym("rho", n)
     g = nlp.g_scale * nlp.G(cb(x))[0]
-    f = nlp.f0 + ca.dot(ca.DM(nlp.df), x)
+    f = ca.dot(ca.DM(nlp.df), x)
     stop = StagnationStop(n, nlp.m, nlp.g_scale, *stop_opts)
     opts = _ipopt_options(solver_config, max_iter)
     opts["iteration_callback"] = stop

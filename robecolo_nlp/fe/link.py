@@ -107,12 +107,6 @@ class CondensedLink:
         self.edofs = edofs
 
     # ------------------------------------------------------------------
-    def stiffness(self, weights):
-        """Reduced stiffness (unit E) for element weights w, lower triangle."""
-        data = self.P @ weights
-        return sp.csc_matrix((data, (self.k_rows, self.k_cols)),
-                             shape=(self.n_reduced, self.n_reduced))
-
     def _solve(self, weights, rhs):
         t0 = time.perf_counter()
         data = self.P @ weights
@@ -152,12 +146,6 @@ class CondensedLink:
         kue = np.einsum("ij,ejb->eib", self.ke, ue)
         dcomp = -np.einsum("eia,eib->eab", ue, kue)
         return comp, dcomp
-
-    def displacements(self, weights, load):
-        """Full nodal displacement field (unit E) for a load (Fx, Fy, Mz) at B."""
-        rhs = np.zeros((self.n_reduced, 1))
-        rhs[self.master_b, 0] = load
-        return (self.T @ self._solve(weights, rhs)).reshape(-1, 2)
 
 
 def link_model(domain, h=0.001, nu=0.3, linear_solver="auto"):
