@@ -41,6 +41,8 @@ class LengthNLP:
     offsets: np.ndarray      # (n, 2) sample offsets from the rectangle centre
     families: list           # family name of each constraint row
     sample_of_row: np.ndarray
+    point_function: ca.Function = None      # (design[9], x, y) -> margins at one point
+    objective_function: ca.Function = None  # z[11] -> objective
 
 
 def sample_offsets(width, height, sampling):
@@ -97,17 +99,20 @@ def build(spec, params, offsets, footprint_kind=None, point_function=None):
     out = fun.map(n)(ca.repmat(z[:9], 1, n), z[9] + ca.DM(offsets[:, 0]).T,
                      z[10] + ca.DM(offsets[:, 1]).T)  # (rows, n)
     g = ca.vec(out)
-    f = footprint(footprint_kind or lp.footprint, z[0], z[1], z[2])
+    zs = ca.SX.sym("z", 11)
+    fs = footprint(footprint_kind or lp.footprint, zs[0], zs[1], zs[2])
     # the camera does not enter the footprint, so optimal poses form a
     # continuum that leaves an exact Hessian singular; a small preference for
     # a low, level camera picks one (docs/MODEL.md, "camera regularisation")
-    f = f + lp.camera_regularization * (z[5] + z[6] ** 2 + z[7] ** 2)
+    fs = fs + lp.camera_regularization * (zs[5] + zs[6] ** 2 + zs[7] ** 2)
+    objective = ca.Function("objective", [zs], [fs])
     return LengthNLP(
-        nlp={"x": z, "f": f, "g": g},
+        nlp={"x": z, "f": objective(z), "g": g},
         lbx=np.r_[lp.lower, -5.0, -5.0], ubx=np.r_[lp.upper, 5.0, 5.0],
         lbg=np.zeros(g.shape[0]), ubg=np.full(g.shape[0], np.inf),
         offsets=offsets, families=names * n,
         sample_of_row=np.repeat(np.arange(n), len(names)),
+        point_function=fun, objective_function=objective,
     )
 
 
@@ -124,22 +129,33 @@ class SolveRecord:
 
 
 def solve_nlp(problem: LengthNLP, solver_config, z0):
-    """One nlpsol call; returns a SolveRecord (raises nothing on failure)."""
-    opts = dict(solver_config.options)
+    """One solve by the configured backend; returns a SolveRecord (raises nothing on failure)."""
     t0 = time.perf_counter()
-    solver = ca.nlpsol("lengths", solver_config.plugin, problem.nlp, opts)
-    res = solver(x0=z0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg, ubg=problem.ubg)
+    if solver_config.backend == "pyomo":
+        from . import lengths_pyomo
+
+        z, status, success, iterations, _ = lengths_pyomo.solve(problem, solver_config, z0)
+    else:
+        solver = ca.nlpsol("lengths", solver_config.plugin, problem.nlp,
+                           dict(solver_config.options))
+        res = solver(x0=z0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg,
+                     ubg=problem.ubg)
+        stats = solver.stats()
+        z = np.asarray(res["x"]).ravel()
+        status = str(stats.get("return_status", "unknown"))
+        success, iterations = bool(stats.get("success", False)), int(stats.get("iter_count", -1))
     wall = time.perf_counter() - t0
-    stats = solver.stats()
-    z = np.asarray(res["x"]).ravel()
-    g = np.asarray(res["g"]).ravel()
-    viol = float(max(0.0, -np.min(g))) if g.size else 0.0
     z = np.clip(z, problem.lbx, problem.ubx)
+    # constraints and objective re-evaluated by the CasADi functions, whatever solved
+    out = problem.point_function.map(len(problem.offsets))(
+        np.repeat(z[:9, None], len(problem.offsets), axis=1),
+        z[9] + problem.offsets[:, 0], z[10] + problem.offsets[:, 1])
+    g = np.asarray(out).ravel(order="F")
+    viol = float(max(0.0, -np.min(g))) if g.size else 0.0
     return SolveRecord(
         design=design_from_z(z[:9]), center=(float(z[9]), float(z[10])),
-        status=str(stats.get("return_status", "unknown")), success=bool(stats.get("success", False)),
-        iterations=int(stats.get("iter_count", -1)), wall_s=wall,
-        footprint_m2=float(res["f"]), max_violation=viol,
+        status=status, success=success, iterations=iterations, wall_s=wall,
+        footprint_m2=float(problem.objective_function(z)), max_violation=viol,
     )
 
 

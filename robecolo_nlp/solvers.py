@@ -4,8 +4,8 @@ A solver file is TOML (read with the standard library, so ``tol = 1e-8`` stays
 a float)::
 
     [solver]
-    backend = "casadi"          # casadi | nlopt
-    plugin = "ipopt"            # e.g. ipopt, sqpmethod; LD_MMA
+    backend = "casadi"          # casadi | nlopt | pyomo
+    plugin = "ipopt"            # e.g. ipopt, sqpmethod; LD_MMA; auto (pyomo)
     problems = ["lengths", "topology"]
     [options]                   # handed to the solver untouched
     ipopt = { tol = 1e-8, max_iter = 500 }
@@ -24,6 +24,7 @@ PROBLEM_KINDS = ("lengths", "topology")
 PLUGINS = {
     "casadi": ("ipopt", "sqpmethod"),
     "nlopt": ("LD_MMA", "LD_CCSAQ"),
+    "pyomo": ("auto", "ipopt", "ripopt", "casadi"),
 }
 
 #: which backend/plugin pairs can solve which problem kind
@@ -32,6 +33,10 @@ SUPPORTS = {
     ("casadi", "sqpmethod"): ("lengths",),
     ("nlopt", "LD_MMA"): ("topology",),
     ("nlopt", "LD_CCSAQ"): ("topology",),
+    ("pyomo", "auto"): ("lengths",),
+    ("pyomo", "ipopt"): ("lengths",),
+    ("pyomo", "ripopt"): ("lengths",),
+    ("pyomo", "casadi"): ("lengths",),
 }
 
 SOLVER_CONFIG_DIR = Path(__file__).resolve().parent.parent / "solvers_config"
@@ -127,6 +132,8 @@ def validate_options(cfg: SolverConfig):
             raise SpecError(f"{where}: [options] rejected by casadi/{cfg.plugin}: {reason.strip()} "
                             f"(list them with: python -c \"import casadi; "
                             f"casadi.nlpsol_options('{cfg.plugin}')\")") from None
+    elif cfg.backend == "pyomo":
+        _validate_pyomo(cfg, where)
     elif cfg.backend == "nlopt":
         opts = cfg.options.get("nlopt", {})
         unknown = sorted(set(cfg.options) - {"nlopt"})
@@ -142,6 +149,48 @@ def validate_options(cfg: SolverConfig):
                     (kind is int and not isinstance(value, int)):
                 raise SpecError(f"{where}: options.nlopt.{key} must be "
                                 f"{'an integer' if kind is int else 'a number'}, got {value!r}")
+
+
+PYOMO_MODEL_OPTIONS = {"share_threshold": int, "branches": ("if", "frozen"),
+                       "sharing": ("expression", "variable")}
+
+
+def _validate_pyomo(cfg, where):
+    unknown = sorted(set(cfg.options) - {"model", "solver"})
+    if unknown:
+        raise SpecError(f"{where}: [options] for pyomo go in [options.model] "
+                        f"(share_threshold, branches, sharing) and [options.solver] (NL solver "
+                        f"options); unexpected {unknown}")
+    for key, value in cfg.options.get("model", {}).items():
+        kind = PYOMO_MODEL_OPTIONS.get(key)
+        if kind is None:
+            raise SpecError(f"{where}: options.model.{key} is not supported; allowed: "
+                            f"{', '.join(PYOMO_MODEL_OPTIONS)}")
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise SpecError(f"{where}: options.model.{key} must be a positive integer, "
+                            f"got {value!r}")
+        if isinstance(kind, tuple) and value not in kind:
+            raise SpecError(f"{where}: options.model.{key} = {value!r}; allowed: {list(kind)}")
+    if cfg.options.get("model", {}).get("branches") == "if" and cfg.plugin == "casadi":
+        raise SpecError(f"{where}: options.model.branches = 'if' cannot be read by "
+                        f"casadi's NL importer (it refuses if-then-else); use 'frozen'")
+    solver_opts = cfg.options.get("solver", {})
+    if any(isinstance(v, dict) for v in solver_opts.values()):
+        raise SpecError(f"{where}: options.solver entries must be numbers, strings or booleans")
+    if cfg.plugin in ("casadi", "auto"):
+        import shutil
+
+        if cfg.plugin == "casadi" or not shutil.which("ipopt"):
+            import casadi as ca
+
+            x = ca.MX.sym("x")
+            try:
+                ca.nlpsol("validate_options", "ipopt", {"x": x, "f": x * x},
+                          {"ipopt": dict(solver_opts)})
+            except RuntimeError as exc:
+                reason = [ln for ln in str(exc).splitlines() if ln.strip()][-1]
+                raise SpecError(f"{where}: options.solver rejected by IPOPT: "
+                                f"{reason.strip()}") from None
 
 
 def load_solver_config(path):

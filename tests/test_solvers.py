@@ -11,13 +11,14 @@ SHIPPED = sorted(p.name for p in SOLVER_CONFIG_DIR.glob("*.toml"))
 
 
 def test_every_shipped_file_loads_and_names_its_problems():
-    assert {"ipopt.toml", "ipopt_exact.toml", "sqpmethod.toml", "mma.toml"} <= set(SHIPPED)
+    assert {"ipopt.toml", "ipopt_exact.toml", "sqpmethod.toml", "mma.toml",
+            "pyomo.toml"} <= set(SHIPPED)
     for name in SHIPPED:
         cfg = load_solver_config(SOLVER_CONFIG_DIR / name)
         assert cfg.problems and cfg.describe()["source"].endswith(name)
 
 
-@pytest.mark.parametrize("name", ["ipopt.toml", "ipopt_exact.toml"])
+@pytest.mark.parametrize("name", ["ipopt.toml", "ipopt_exact.toml", "pyomo.toml"])
 def test_lengths_solver_files_reach_the_verified_optimum(spec, params, name):
     res = solve_lengths(spec, params, load_solver_config(SOLVER_CONFIG_DIR / name),
                         starts=[spec.reference_design], sampling=(5, 2), log=lambda *a: None)
@@ -46,6 +47,19 @@ def _write(tmp_path, text):
      ["options.nlopt.speed", "allowed"]),
     ('[solver]\nbackend = "casadi"\nplugin = "ipopt"\ncolour = 1\n', ["unknown key", "colour"]),
     ('[options]\ntol = 1\n', ["missing [solver]"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "baron"\n', ["solver.plugin", "'auto'", "'ripopt'"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "auto"\nproblems = ["topology"]\n',
+     ["cannot solve 'topology'"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "casadi"\n[options.model]\nthreshold = 3\n',
+     ["options.model.threshold", "share_threshold"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "casadi"\n[options.model]\nbranches = "if"\n',
+     ["refuses if-then-else", "frozen"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "casadi"\n[options.model]\nsharing = "tree"\n',
+     ["options.model.sharing", "'expression'"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "casadi"\n[options.solver]\ntol = "1e-8"\n',
+     ["options.solver rejected by IPOPT"]),
+    ('[solver]\nbackend = "pyomo"\nplugin = "casadi"\n[options]\ntol = 1e-8\n',
+     ["[options.solver]", "unexpected ['tol']"]),
     ('[solver\nbackend=', ["not valid TOML"]),
 ])
 def test_bad_solver_files_are_explained(tmp_path, text, words):
