@@ -126,6 +126,7 @@ class SolveRecord:
     wall_s: float
     footprint_m2: float
     max_violation: float
+    backend_info: dict = field(default_factory=dict)
 
 
 def solve_nlp(problem: LengthNLP, solver_config, z0):
@@ -134,7 +135,7 @@ def solve_nlp(problem: LengthNLP, solver_config, z0):
     if solver_config.backend == "pyomo":
         from . import lengths_pyomo
 
-        z, status, success, iterations, _ = lengths_pyomo.solve(problem, solver_config, z0)
+        z, status, success, iterations, info = lengths_pyomo.solve(problem, solver_config, z0)
     else:
         solver = ca.nlpsol("lengths", solver_config.plugin, problem.nlp,
                            dict(solver_config.options))
@@ -144,6 +145,7 @@ def solve_nlp(problem: LengthNLP, solver_config, z0):
         z = np.asarray(res["x"]).ravel()
         status = str(stats.get("return_status", "unknown"))
         success, iterations = bool(stats.get("success", False)), int(stats.get("iter_count", -1))
+        info = {}
     wall = time.perf_counter() - t0
     z = np.clip(z, problem.lbx, problem.ubx)
     # constraints and objective re-evaluated by the CasADi functions, whatever solved
@@ -156,6 +158,7 @@ def solve_nlp(problem: LengthNLP, solver_config, z0):
         design=design_from_z(z[:9]), center=(float(z[9]), float(z[10])),
         status=status, success=success, iterations=iterations, wall_s=wall,
         footprint_m2=float(problem.objective_function(z)), max_violation=viol,
+        backend_info=info,
     )
 
 
@@ -242,6 +245,16 @@ def _exchange_points(pts, fams, max_new):
     return pts[chosen[:max_new]]
 
 
+def _backend_versions(solver_config, rec):
+    if solver_config.backend != "pyomo":
+        return {}
+    import pyomo.version
+
+    return {"pyomo_version": pyomo.version.version,
+            "nl_solver": rec.backend_info.get("nl_solver"),
+            "pyomo_model": {k: v for k, v in rec.backend_info.items() if k != "nl_solver"}}
+
+
 def solve_from(spec, params, solver_config, start: LengthDesign, log=print,
                sampling=None, max_refinements=None, verify_result=True):
     """Solve from one start; exchange (adaptive refinement) until the fine grid agrees.
@@ -283,7 +296,8 @@ def solve_from(spec, params, solver_config, start: LengthDesign, log=print,
         solver={"backend": solver_config.backend, "plugin": solver_config.plugin,
                 "status": rec.status, "success": rec.success, "iterations": total_iter,
                 "wall_s": total_wall, "source": solver_config.source,
-                "options": solver_config.options, "casadi_version": ca.__version__},
+                "options": solver_config.options, "casadi_version": ca.__version__,
+                **_backend_versions(solver_config, rec)},
         verification={}, sampling=sampling, history=history, success=False,
     )
     result.center = rec.center

@@ -24,6 +24,8 @@ def test_lengths_solver_files_reach_the_verified_optimum(spec, params, name):
                         starts=[spec.reference_design], sampling=(5, 2), log=lambda *a: None)
     assert res.success
     assert res.footprint_m2 == pytest.approx(0.08706, rel=0.01)
+    if name == "pyomo.toml":   # the result names the NL solver that actually ran
+        assert res.solver["nl_solver"] in ("ipopt", "casadi") and res.solver["pyomo_version"]
 
 
 def _write(tmp_path, text):
