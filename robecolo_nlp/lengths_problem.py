@@ -141,7 +141,11 @@ def solve_nlp(problem: LengthNLP, solver_config, z0):
                            dict(solver_config.options))
         res = solver(x0=z0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg,
                      ubg=problem.ubg)
-        stats = solver.stats()
+        try:
+            stats = solver.stats()
+        except RuntimeError as exc:   # casadi 3.8 sqpmethod can leave a null status behind
+            stats = {"return_status": f"unknown (solver stats unavailable: "
+                                      f"{str(exc).splitlines()[-1].strip()})"}
         z = np.asarray(res["x"]).ravel()
         status = str(stats.get("return_status", "unknown"))
         success, iterations = bool(stats.get("success", False)), int(stats.get("iter_count", -1))
