@@ -79,3 +79,12 @@ def test_auto_falls_back_to_casadi_and_ipopt_plugin_explains_what_is_missing():
     assert resolve_nl_solver("auto") == "casadi"
     with pytest.raises(SolveError, match="executable on PATH"):
         resolve_nl_solver("ipopt")
+
+
+def test_auto_prefers_an_ipopt_executable_on_path(monkeypatch):
+    import robecolo_nlp.lengths_pyomo as lengths_pyomo
+
+    monkeypatch.setattr(lengths_pyomo.shutil, "which",
+                        lambda name: "/opt/bin/ipopt" if name == "ipopt" else None)
+    assert resolve_nl_solver("auto") == "ipopt"
+    assert resolve_nl_solver("ipopt") == "ipopt"
