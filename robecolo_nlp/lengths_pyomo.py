@@ -95,7 +95,13 @@ def _solve_with_casadi(model, options, workdir):
     _, smap_id = model.write(path, io_options={"symbolic_solver_labels": False})
     order = _variable_order(model, model.solutions.symbol_map[smap_id])
     builder = ca.NlpBuilder()
-    builder.import_nl(path)
+    try:
+        builder.import_nl(path)
+    except RuntimeError as exc:
+        reason = [ln for ln in str(exc).splitlines() if ln.strip()][-1].strip()
+        raise SolveError(f"pyomo/casadi: casadi could not read the NL file ({reason}); "
+                         f"options.model.branches must be 'frozen' on this route",
+                         status="nl_import_failed") from None
     # the NL file repeats constants and small sub-expressions; CSE shrinks
     # the graph by 3x (224 k -> 74 k instructions at 27 samples)
     nlp = {"x": ca.vertcat(*builder.x), "f": builder.f, "g": ca.cse(ca.vertcat(*builder.g))}

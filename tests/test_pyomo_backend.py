@@ -88,3 +88,15 @@ def test_auto_prefers_an_ipopt_executable_on_path(monkeypatch):
                         lambda name: "/opt/bin/ipopt" if name == "ipopt" else None)
     assert resolve_nl_solver("auto") == "ipopt"
     assert resolve_nl_solver("ipopt") == "ipopt"
+
+
+def test_an_nl_file_casadi_cannot_read_is_a_solve_error(spec, params):
+    from robecolo_nlp import lengths_pyomo
+    from robecolo_nlp.solvers import SolverConfig
+
+    problem = build(spec, params, sample_offsets(0.8, 0.2, (2, 2)))
+    z = np.r_[design_to_z(spec.reference_design), 0.0, 0.39]
+    cfg = SolverConfig("pyomo", "casadi", ("lengths",), {"model": {"branches": "if"}}, "test")
+    with pytest.raises(SolveError, match="could not read the NL file") as exc:
+        lengths_pyomo.solve(problem, cfg, z)
+    assert exc.value.status == "nl_import_failed"
