@@ -15,21 +15,24 @@ from robecolo_nlp.lengths_problem import solve_lengths
 from robecolo_nlp.solvers import SOLVER_CONFIG_DIR, load_solver_config
 from robecolo_nlp.spec import load_spec
 
-FILES = ("ipopt.toml", "ipopt_exact.toml", "pyomo.toml", "sqpmethod.toml")
+#: (file, starts): sqpmethod fails in ~45 s per start (7 s per SQP iteration), so one start
+FILES = (("ipopt.toml", None), ("ipopt_exact.toml", None), ("pyomo.toml", None),
+         ("sqpmethod.toml", "reference"))
 
 
 def main():
     spec = load_spec()
     params = cons.ModelParameters.from_spec(spec)
     reference = None
-    for name in FILES:
+    for name, starts in FILES:
         cfg = load_solver_config(SOLVER_CONFIG_DIR / name)
+        starts = [spec.reference_design] if starts == "reference" else None
         t0 = time.perf_counter()
         try:
-            res = solve_lengths(spec, params, cfg, log=lambda *a: None)
+            res = solve_lengths(spec, params, cfg, starts=starts, log=lambda *a: None)
         except SolveError as exc:
-            print(f"lengths_solvers/{name:18s} FAILED after {time.perf_counter() - t0:6.1f} s: "
-                  f"{exc.status}")
+            print(f"lengths_solvers/{name:18s} FAILED after {time.perf_counter() - t0:6.1f} s "
+                  f"({'reference start' if starts else '4 starts'}): {exc.status}")
             continue
         wall = time.perf_counter() - t0
         reference = reference or wall
