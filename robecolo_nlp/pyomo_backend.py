@@ -1,20 +1,27 @@
-"""CasADi SX functions as Pyomo constraints, without a second copy of the equations.
+"""CasADi SX functions as Pyomo expressions, without a second copy of the equations.
 
 The kinematic and camera formulas exist once (``backend.ops``) and are traced
 into a CasADi SX function.  ``SXToPyomo`` replays that function's instruction
-list on Pyomo components.  Pyomo expressions are trees, so a result that is
-used several times would be copied into every use — for the camera chain this
-grows exponentially (a single sample point did not write in 250 s).  Every
-shared result whose inlined size exceeds ``share_threshold`` therefore becomes
-an auxiliary variable ``w`` with the equality ``w == expr`` (a SAND-like
-lifting): the model grows linearly with the instruction count and the NL
-solver sees sparse, shallow expressions.  Auxiliary variables are initialised
-with the value of their expression at the current point, so the lifted model
-starts exactly feasible in its equalities.
+list on Pyomo components.  Pyomo expressions are trees: a result used several
+times is copied into every use, and ``fmin/fmax`` as ``Expr_if(a < b, a, b)``
+names each argument twice, so a chain of them (the KS aggregation's running
+minimum) doubles the tree at every link.  Every shared result whose inlined
+size exceeds ``share_threshold`` is therefore shared explicitly:
 
-Comparison results (``a < b``) stay Pyomo relational expressions when they
-are consumed by a branch (``if_else_zero``/``not``) and become
-``Expr_if(a < b, 1, 0)`` when used as numbers.
+* ``sharing="expression"`` (default): a named Pyomo ``Expression``, which the
+  NL writer emits as a defined variable — the solver keeps the reduced space;
+* ``sharing="variable"``: an auxiliary variable ``w`` with ``w == expr``
+  (a lifted, full-space model), initialised at the expression's current value.
+
+Branches (``if_else``, comparisons, min/max):
+
+* ``branches="if"``: exact piecewise ``Expr_if`` with strict ``<`` only;
+* ``branches="frozen"``: each comparison is evaluated at the inputs' current
+  values and the branch taken is kept; min/max become the exact branch-free
+  ``(a + b -+ |a - b|)/2``.  For NL readers that refuse if-then-else.
+
+A float replay of the same program runs alongside; it supplies the current
+values for initialisation and for frozen branches.
 """
 from __future__ import annotations
 
@@ -100,10 +107,11 @@ SHARING_MODES = ("expression", "variable")
 
 
 class SXToPyomo:
-    """Replays a CasADi SXFunction on Pyomo inputs, lifting shared results.
+    """Replays a CasADi SXFunction on Pyomo inputs, sharing large shared results.
 
-    ``block`` receives the auxiliary variables (``block.aux``) and their
-    defining equalities (``block.aux_def``); call ``add`` once per set of inputs.
+    ``block`` receives the shared results: ``block.shared`` (named Expressions)
+    or ``block.aux`` with the equalities ``block.aux_def`` (lifted variables).
+    Call ``add`` once per set of inputs; ``n_aux`` counts the shared results.
     """
 
     def __init__(self, function: ca.Function, block, share_threshold=6, branches="if",
