@@ -4,9 +4,8 @@ The model is generated from the same CasADi functions as the CasADi path
 (`lengths_problem.build`): the per-point margin function and the objective
 are replayed on Pyomo variables by `pyomo_backend.SXToPyomo` — there is no
 second copy of the kinematic or camera equations.  Shared intermediate
-results become auxiliary variables with defining equalities (docs/MODEL.md
-§14), so the Pyomo model is a lifted ("full-space") version of the CasADi
-one with the same solution set.
+results become named Expressions (NL defined variables), so the NL solver
+sees the same 11 variables and rows as the CasADi path (docs/MODEL.md §14).
 
 NL solvers (``solver.plugin``):
 
