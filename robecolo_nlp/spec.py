@@ -33,6 +33,7 @@ LEG_NOISE_MODELS = ("along_frame", "box")
 RULES = {
     "topology.element_size_m": {"low": 1e-4, "high": 0.02, "unit": "m"},
     "topology.k_values": {"low": 0.0},
+    "reliability.p_fail": {"low": 0.0, "low_open": True, "high": 0.5, "high_open": True},
     "length_problem.verify_step_m": {"low": 0.0, "low_open": True, "high": 0.05, "unit": "m"},
 }
 #: topology.verify_grid (and the Monte Carlo grid): points along x and y, at least this many
@@ -313,6 +314,34 @@ class MaterialSpec:
     E_std_Pa: float = 2043.5e6
     poisson: float = 0.3
     density_kg_m3: float = 720.0
+    #: law of each of the four moduli (independent): normal | lognormal, same mean and sd
+    E_distribution: str = "normal"
+    #: normal draws at or below this fraction of the mean are redrawn (truncated normal)
+    E_floor_fraction: float = 0.05
+
+
+#: the reliability targets of problem 2 (docs/MODEL.md section 13)
+RELIABILITY_TARGETS = ("k", "probability")
+E_DISTRIBUTIONS = ("normal", "lognormal")
+
+
+@dataclass(frozen=True)
+class ReliabilitySpec:
+    """Which reliability the links are designed for: E|u| + k sigma|u| <= u_max (paper eq. 10)
+    or P(worst |u| over the workspace > u_max) <= p_fail (a sample quantile constraint)."""
+
+    target: str = "k"
+    p_fail_values: tuple = (3.2e-3, 1.1e-3, 5.8e-4, 2e-4)
+    #: the NLP designs for design_fraction * p_fail, so that the sampling error of the
+    #: optimiser's own sample leaves the true probability below p_fail
+    design_fraction: float = 0.85
+    #: optimiser's sample: samples_per_failure / (design_fraction * p_fail) moduli vectors
+    samples_per_failure: int = 1000
+    seed: int = 20261213
+    #: kernel bandwidth of the smoothed quantile, as a fraction of u_max
+    bandwidth_fraction: float = 0.002
+    #: samples kept in the NLP: screen_factor times the expected tail count
+    screen_factor: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -359,6 +388,7 @@ class Spec:
     length_problem: LengthProblemSpec
     material: MaterialSpec = MaterialSpec()
     topology: TopologySpec = TopologySpec()
+    reliability: ReliabilitySpec = ReliabilitySpec()
     source: str = ""
     extra: dict = field(default_factory=dict)
 
@@ -460,9 +490,34 @@ def _parse_material(t: Table) -> MaterialSpec:
         E_std_Pa=t.number("E_std_Pa", low=0.0, unit="Pa"),
         poisson=t.number("poisson", low=-0.99, high=0.49),
         density_kg_m3=t.number("density_kg_m3", low=0.0, low_open=True, unit="kg/m^3"),
+        E_distribution=t.choice("E_distribution", E_DISTRIBUTIONS, "normal"),
+        E_floor_fraction=t.number("E_floor_fraction", 0.05, low=0.0, high=0.5),
     )
     t.done()
     return m
+
+
+def _parse_reliability(t: Table) -> ReliabilitySpec:
+    d = ReliabilitySpec()
+    raw = t.raw("p_fail_values", list(d.p_fail_values))
+    if not isinstance(raw, list) or not raw:
+        raise SpecError(f"{t._name('p_fail_values')}: expected a non-empty list of failure "
+                        f"probabilities in (0, 0.5), e.g. [1e-3, 2e-4]")
+    ps = Table({str(i): v for i, v in enumerate(raw)}, t._name("p_fail_values"))
+    p_values = tuple(ps.number(str(i), **RULES["reliability.p_fail"]) for i in range(len(raw)))
+    out = ReliabilitySpec(
+        target=t.choice("target", RELIABILITY_TARGETS, d.target),
+        p_fail_values=p_values,
+        design_fraction=t.number("design_fraction", d.design_fraction, low=0.1, high=1.0),
+        samples_per_failure=t.integer("samples_per_failure", d.samples_per_failure, low=10,
+                                      high=100_000),
+        seed=t.integer("seed", d.seed, low=0),
+        bandwidth_fraction=t.number("bandwidth_fraction", d.bandwidth_fraction, low=0.0,
+                                    low_open=True, high=0.1),
+        screen_factor=t.number("screen_factor", d.screen_factor, low=2.0, high=1000.0),
+    )
+    t.done()
+    return out
 
 
 def _parse_topology(t: Table) -> TopologySpec:
@@ -550,6 +605,7 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     lp = _parse_length_problem(top.table("length_problem", {}))
     material = _parse_material(top.table("material"))
     topo = _parse_topology(top.table("topology", {}))
+    reliability = _parse_reliability(top.table("reliability", {}))
     extra = {}
     for key in ("montecarlo",):  # later stages own their tables
         if key in top.data:
@@ -557,6 +613,7 @@ def parse_spec(data: dict, source: str = "") -> Spec:
     top.done()
     return Spec(name=name, robot=robot, camera=camera, requirements=req,
                 reference_design=ref, length_problem=lp, material=material, topology=topo,
+                reliability=reliability,
                 source=source, extra=extra)
 
 

@@ -8,10 +8,10 @@ every sampled robot (four moduli each) at every configuration of the
 workspace grid, both loads.  A robot is unacceptable when its worst in-plane
 deflection exceeds u_max anywhere on the grid.
 
-Sampling: E ~ N(mean, sd) per link, independent.  Values below
-``floor_fraction * mean`` (physically impossible, P = Phi(-6.25 * 0.95) ~ 1e-9
-for beech) are redrawn: the law is the normal truncated there, and the
-number redrawn is reported.
+Sampling: the result's moduli law (``model.moduli.ModuliLaw``): normal per
+link, independent, redrawn at or below ``floor_fraction * mean`` (physically
+impossible, P = Phi(-6.25 * 0.95) ~ 1e-9 for beech; the number redrawn is
+reported), or lognormal with the same mean and sd.
 """
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import SolveError
 from ..model.kinematics import posture
+from ..model.moduli import ModuliLaw
 from ..spec import WORKING_MODES
 
 #: paper Table 8: unacceptable robots among 50 000, per k
@@ -51,12 +52,17 @@ class RobotDescription:
 
     #: which link compliance the checker used ("part": the part as cut, re-analysed)
     source: str = "design"
+    law: ModuliLaw | None = None
+    #: the probability target the design was made for (None: a k design)
+    p_fail: float | None = None
+    optimiser_seed: int | None = None
 
     @classmethod
     def from_result(cls, result, use_part=True):
         """From a ``TopologyResult`` (validated when it was read): the part's compliance
         (``part.link_compliance``, the part as cut) when the result has one."""
         part = result.extra.get("part") if use_part else None
+        target = result.extra.get("reliability") or {}
         if part is not None:
             compliance = np.asarray(part["link_compliance"]["matrix"], float)
             modulus, source = part["link_compliance"]["modulus_Pa"], "part"
@@ -74,20 +80,14 @@ class RobotDescription:
             distal_area=area, mirrored=result.proximal_2_mirrored,
             e_mean=result.material["E_mean_Pa"], e_std=result.material["E_std_Pa"],
             u_max=result.u_max_m, loads=tuple((f[0], f[1]) for f in result.loads_N),
-            k=result.k, critical=result.critical, source=source)
+            k=result.k, critical=result.critical, source=source,
+            law=ModuliLaw.from_material(result.material),
+            p_fail=target.get("p_fail"), optimiser_seed=target.get("seed"))
 
 
-def sample_moduli(rng, n, mean, std, floor_fraction=0.05):
-    """(4, n) moduli: normal, redrawn below floor_fraction * mean."""
-    e = rng.normal(mean, std, (4, n))
-    floor = floor_fraction * mean
-    redrawn = 0
-    bad = e <= floor
-    while bad.any():
-        redrawn += int(bad.sum())
-        e[bad] = rng.normal(mean, std, int(bad.sum()))
-        bad = e <= floor
-    return e, redrawn
+def sample_moduli(rng, n, mean, std, floor_fraction=0.05, distribution="normal"):
+    """(4, n) moduli of the law and the number of normal draws redrawn below the floor."""
+    return ModuliLaw(distribution, mean, std, floor_fraction).sample(rng, n)
 
 
 def leg_terms(robot: RobotDescription, x, y):
@@ -152,11 +152,21 @@ def wilson_interval(count, n, z=1.959963984540054):
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+def samples_for(p_fail, expected_failures=200, minimum=50_000):
+    """Samples for a check of a probability design: enough for ``expected_failures`` at
+    p_fail (the Wilson 95 % upper bound is then ~ (1 + 1.96 / sqrt(n)) times the estimate)."""
+    return max(minimum, int(math.ceil(expected_failures / p_fail)))
+
+
 def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11),
                    reliability=None):
     t0 = time.perf_counter()
+    if robot.optimiser_seed is not None and int(seed) == int(robot.optimiser_seed):
+        raise SolveError(f"montecarlo: seed {seed} is the optimiser's own sample seed; "
+                         f"a check needs a seed the optimiser did not use (--seed)")
     rng = np.random.default_rng(seed)
-    e, redrawn = sample_moduli(rng, samples, robot.e_mean, robot.e_std)
+    law = robot.law or ModuliLaw("normal", robot.e_mean, robot.e_std)
+    e, redrawn = law.sample(rng, samples)
     r = robot.rectangle
     gx, gy = np.meshgrid(np.linspace(r["x_min"], r["x_max"], grid[0]),
                          np.linspace(r["y_min"], r["y_max"], grid[1]))
@@ -168,23 +178,37 @@ def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11
     t_mc = time.perf_counter() - t0
     bad = int(np.sum(worst > robot.u_max))
     lo, hi = wilson_interval(bad, samples)
+    k = robot.k
+    paper = PAPER_TABLE8.get(float(k)) if k is not None else None
     out = {
         "samples": samples, "seed": seed, "grid": list(grid), "grid_points": int(gx.size),
         "link_compliance_of": robot.source,
-        "loads": [list(f) for f in robot.loads], "k": robot.k, "u_max_m": robot.u_max,
+        "loads": [list(f) for f in robot.loads], "k": k, "u_max_m": robot.u_max,
         "unacceptable": bad, "fraction": bad / samples, "ci95": [lo, hi], "ci_method": "Wilson",
-        "redrawn_moduli": redrawn, "truncation": "normal redrawn below 0.05 * mean",
+        "moduli": law.to_dict(), "redrawn_moduli": redrawn,
+        "truncation": (f"normal redrawn at or below {law.floor_fraction:g} * mean"
+                       if law.distribution == "normal" else "none (lognormal)"),
         "worst_deflection_m": {"mean": float(worst.mean()), "std": float(worst.std()),
                                "p99": float(np.quantile(worst, 0.99)),
                                "max": float(worst.max())},
-        "bounds_implied_by_k": {"chebyshev_two_sided": 1.0 / (robot.k * robot.k) if robot.k else 1.0,
-                                "cantelli_one_sided": 1.0 / (1.0 + robot.k * robot.k)},
-        "paper_table8": {"unacceptable": PAPER_TABLE8.get(float(robot.k)),
-                         "fraction": (PAPER_TABLE8[float(robot.k)] / 50_000)
-                         if float(robot.k) in PAPER_TABLE8 else None},
         "mc_wall_s": t_mc,
     }
-    if reliability is not None and robot.critical and robot.e_std > 0:
+    if k is not None:
+        out["bounds_implied_by_k"] = {
+            "chebyshev_two_sided": 1.0 / (k * k) if k else 1.0,
+            "cantelli_one_sided": 1.0 / (1.0 + k * k)}
+        out["paper_table8"] = {"unacceptable": paper,
+                               "fraction": paper / 50_000 if paper is not None else None}
+    if robot.p_fail is not None:
+        p = robot.p_fail
+        out["target"] = {
+            "p_fail": p, "optimiser_seed": robot.optimiser_seed,
+            "expected_failures_at_target": p * samples,
+            "upper95_over_target": hi / p, "estimate_over_target": (bad / samples) / p,
+            # the acceptance rule of docs/MODEL.md section 13: the target is met (upper
+            # bound within 1.3 p) and not over-designed (estimate at least half of p)
+            "met": bool(hi <= 1.3 * p), "not_over_designed": bool(bad / samples >= 0.5 * p)}
+    if reliability is not None and robot.critical and robot.e_std > 0 and k is not None:
         rows = []
         for q in robot.critical:
             f = q["force_N"][:2]

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import SpecError
 from ..files import read_result, write_json, write_npz
 from ..model.stiffness import MOMENT_ROUTES
-from ..spec import WORKING_MODES, Table
+from ..spec import E_DISTRIBUTIONS, RULES, WORKING_MODES, Table
 from .robot import Lengths
 
 WHAT = "a solve-topology result"
@@ -29,7 +29,7 @@ def compliance_record(matrix, modulus):
 
 @dataclass
 class TopologyResult:
-    k: float
+    k: float | None                  # None: designed for a failure probability (extra.reliability)
     lengths: Lengths
     zz1R_kgm2: float
     zz1_kgm2: float
@@ -127,7 +127,13 @@ class TopologyResult:
     @classmethod
     def from_dict(cls, data, source=WHAT):
         t = Table(data, "")
-        k = t.number("k", low=0.0)
+        target = t.table("reliability", {})
+        kind = target.choice("target", ("k", "probability"), "k")
+        if kind == "probability":
+            target.number("p_fail", **RULES["reliability.p_fail"])
+            k = None if data.get("k") is None else t.number("k", low=0.0)
+        else:
+            k = t.number("k", low=0.0)
         ln = t.table("lengths")
         rect = t.rectangle("workspace_rectangle")
         lengths = Lengths(*(ln.number(n, low=0.0, low_open=True, unit="m")
@@ -139,7 +145,10 @@ class TopologyResult:
         material = {"E_mean_Pa": mat.number("E_mean_Pa", low=0.0, low_open=True, unit="Pa"),
                     "E_std_Pa": mat.number("E_std_Pa", low=0.0, unit="Pa"),
                     "poisson": mat.number("poisson", 0.3),
-                    "density_kg_m3": mat.number("density_kg_m3", low=0.0, low_open=True)}
+                    "density_kg_m3": mat.number("density_kg_m3", low=0.0, low_open=True),
+                    "E_distribution": mat.choice("E_distribution", E_DISTRIBUTIONS, "normal"),
+                    "E_floor_fraction": mat.number("E_floor_fraction", 0.05, low=0.0,
+                                                   high=0.5)}
         dl = t.table("distal_link")
         diameter = dl.number("diameter_m", low=0.0, low_open=True, unit="m")
         wall = dl.raw("wall_thickness_m", None)
@@ -180,7 +189,7 @@ class TopologyResult:
                   "element_size_m": t.raw("element_size_m", None)},
             simp=t.raw("simp", {}), link_domain=t.raw("link_domain", {}),
             discreteness=t.raw("discreteness", None),
-            extra={k_: data[k_] for k_ in ("part", "densities_file",
+            extra={k_: data[k_] for k_ in ("part", "densities_file", "reliability",
                                            "robust", "grayness_pct") if k_ in data})
 
     @classmethod
