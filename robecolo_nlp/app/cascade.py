@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..checks.montecarlo import RobotDescription, run_montecarlo
+from ..checks.montecarlo import RobotDescription, run_montecarlo, samples_for
 from ..errors import SolveError, SpecError, set_stage
 from ..files import write_json, write_text
 from ..lengths import constraints as cons
@@ -39,6 +39,7 @@ from ..solvers.config import (DEFAULT_SOLVER, DEFAULT_TOPOLOGY_SOLVER, load_solv
 from ..topology.design import with_element_size
 from ..topology.result import TopologyResult
 from ..topology.solve import solve_k_values
+from ..topology.targets import spec_targets, target_of, target_tag, target_text
 from . import validate
 from .inputs import lengths_of
 from .plots import link_shapes, mc_histogram, workspace_map, zz1r_versus_k
@@ -89,8 +90,8 @@ def preflight(spec, out, quick, solver_path, topology_solver_path, samples, spec
 
 
 def _cascade_name(name):
-    prefixes = ("check_paper", "lengths", "workspace_", "topology_k", "link",
-                "zz1r_vs_k", "montecarlo_k")
+    prefixes = ("check_paper", "lengths", "workspace_", "topology_k", "topology_p", "link",
+                "zz1r_vs_k", "montecarlo_k", "montecarlo_p")
     return name.startswith(prefixes)
 
 
@@ -170,11 +171,13 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
         f"(paper design under the same model: {paper['footprint_m2']:.4f} m^2)")
 
     # [3] ------------------------------------------------------------------
-    k_values = tspec.topology.k_values
+    targets = spec_targets(tspec)
+    k_values = targets      # solved in this order, each warm-started from the previous
+    what = ", ".join(target_text(t) for t in targets)
     tl = lengths_of(paper_result, "paper") if topology_lengths == "paper" \
         else lengths_of(res, "optimised")
     validate.check_mesh_size(tspec, tl.l1, "topology.element_size_m")
-    log(f"[3] topology of the proximal links, k = {', '.join(f'{k:g}' for k in k_values)} "
+    log(f"[3] topology of the proximal links, {what} "
         f"({tl.source} lengths l = ({tl.l0:.4f}, {tl.l1:.4f}, {tl.l2:.4f}) m)")
     upstream = "check_paper" if topology_lengths == "paper" else "lengths"
 
@@ -191,33 +194,34 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
             model = LinkDesignModel(tspec, tl.l1)   # the mesh, for the files and plots
         for r in topo:
             data = r.to_dict()
-            log(f"    k = {r.k:g}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2 (zz1 = "
+            log(f"    {target_text(r)}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2 (zz1 = "
                 f"{data['zz1_kgm2']:.5f}), satisfied on {data['verification']['grid_points']} "
                 f"configurations: {data['verification']['satisfied']}")
         failed = [r for r in topo if not r.verification.get("satisfied", False)]
         if failed:
             raise SolveError(
                 "topology: design not satisfied on the verification grid for " + ", ".join(
-                    f"k = {r.k:g} (max u_d {max(r.verification['max_ud_m'].values()) * 1e3:.4f}"
+                    f"{target_text(r)} (max u_d "
+                    f"{max(r.verification['max_ud_m'].values()) * 1e3:.4f}"
                     f" mm > {r.verification['u_max_m'] * 1e3:g} mm)" for r in failed))
         topo_data = write_topology(out, tspec, tl, model, topo, log)
         unmade = [r for r in topo if not r.extra["part"]["satisfied"]]
         if unmade:   # the files stay for inspection; the run does not pass
             raise SolveError(
                 "topology: the part (0.5 level set) misses u_d <= u_max for " + ", ".join(
-                    f"k = {r.k:g} (max u_d {max(max(v.values()) for v in r.extra['part']['max_ud_m'].values()) * 1e3:.4f} mm)"
+                    f"{target_text(r)} (max u_d {max(max(v.values()) for v in r.extra['part']['max_ud_m'].values()) * 1e3:.4f} mm)"
                     for r in unmade))
         return topo, topo_data
 
     def load_topology():
         topo, topo_data = [], []
         for k in k_values:
-            path = out / f"topology_k{k:g}.json"
+            path = out / f"topology_{target_tag(k)}.json"
             topo.append(TopologyResult.from_file(path))
             topo_data.append(json.loads(path.read_text()))
         return topo, topo_data
 
-    set_stage(f"stage 3 topology (k = {', '.join(f'{k:g}' for k in k_values)})")
+    set_stage(f"stage 3 topology ({what})")
     topo, topo_data = stages.run(
         "topology", {"spec": content_hash(tspec), "solver": content_hash(tcfg),
                      "lengths": topology_lengths, "upstream": stages.digest_of(upstream),
@@ -230,31 +234,35 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
     def montecarlo_stage():
         mc_data = []
         for r, data in zip(topo, topo_data):
-            set_stage(f"stage 4 montecarlo (k = {data['k']:g})")
+            tag, text = target_tag(r), target_text(r)
+            set_stage(f"stage 4 montecarlo ({text})")
             robot = RobotDescription.from_result(r)
             rel = ReliabilityModel(robot.e_mean, robot.e_std, r.moments) if robot.e_std > 0 \
                 else None
+            # a probability design is checked with enough robots for ~200 failures at p_fail
+            n_r = n_samples if robot.p_fail is None else \
+                max(n_samples, samples_for(robot.p_fail))
             with np.errstate(all="ignore"):   # non-finite deflections are refused below
-                mc = run_montecarlo(robot, n_samples, seed=MC_SEED, grid=MC_GRID,
+                mc = run_montecarlo(robot, n_r, seed=MC_SEED, grid=MC_GRID,
                                     reliability=rel)
             worst = mc.pop("_worst")
-            validate.check_montecarlo_finite(mc, worst, f"topology_k{data['k']:g}.json")
-            mc["design"] = f"topology_k{data['k']:g}.json"
-            write_json(out / f"montecarlo_k{data['k']:g}.json", mc)
-            mc_histogram(worst, robot.u_max, out / f"montecarlo_k{data['k']:g}.png",
-                         title=f"k = {data['k']:g}")
+            validate.check_montecarlo_finite(mc, worst, f"topology_{tag}.json")
+            mc["design"] = f"topology_{tag}.json"
+            write_json(out / f"montecarlo_{tag}.json", mc)
+            mc_histogram(worst, robot.u_max, out / f"montecarlo_{tag}.png", title=text,
+                         p_fail=robot.p_fail)
             mc_data.append(mc)
             taylor = mc.get("taylor_vs_mc")
-            log(f"    k = {data['k']:g}: {mc['unacceptable']} / {n_samples} unacceptable "
+            log(f"    {text}: {mc['unacceptable']} / {n_r} unacceptable "
                 f"({100 * mc['fraction']:.3f} %)" + (
                     f"; Taylor std error {100 * taylor['std_rel_err']:.1f} %" if taylor else ""))
         return mc_data
 
     def load_montecarlo():
-        mc_data = [json.loads((out / f"montecarlo_k{d['k']:g}.json").read_text())
-                   for d in topo_data]
-        for mc in mc_data:
-            log(f"    k = {mc['k']:g}: {mc['unacceptable']} / {mc['samples']} unacceptable "
+        mc_data = [json.loads((out / f"montecarlo_{target_tag(r)}.json").read_text())
+                   for r in topo]
+        for r, mc in zip(topo, mc_data):
+            log(f"    {target_text(r)}: {mc['unacceptable']} / {mc['samples']} unacceptable "
                 f"({100 * mc['fraction']:.3f} %)")
         return mc_data
 
@@ -286,18 +294,25 @@ def write_topology(out, spec, lengths, model, topo, log=print):
     """
     topo_data = []
     for r in topo:
-        topo_data.append(r.write(out / f"topology_k{r.k:g}.json", model.mesh))
+        topo_data.append(r.write(out / f"topology_{target_tag(r)}.json", model.mesh))
         pt = r.extra["part"]
         ud = pt["max_ud_m"]
-        log(f"    k = {r.k:g}: part (0.5 level set) -> {', '.join(pt['files'])}; max u_d "
+        log(f"    {target_text(r)}: part (0.5 level set) -> {', '.join(pt['files'])}; max u_d "
             f"{max(ud['same_mesh'].values()) * 1e3:.4f} mm (same mesh), "
             f"{max(ud['refined_mesh'].values()) * 1e3:.4f} mm (mesh / 2); min member "
             f"{_mm(pt['min_member_m'])}, min hole {_mm(pt['min_hole_m'])}")
-    link_shapes(model.mesh, [(r.k, r.rho_physical, r.part, r.outline_mm) for r in topo],
-                out / "links.png")
-    zz1r_versus_k([r.k for r in topo], [r.extra["part"]["zz1R_kgm2"] for r in topo],
-                  out / "zz1r_vs_k.png")
+    link_shapes(model.mesh, [(target_text(r), r.rho_physical, r.part, r.outline_mm)
+                             for r in topo], out / "links.png")
+    if all(target_of(r)[0] == "k" for r in topo):
+        zz1r_versus_k([r.k for r in topo], [r.extra["part"]["zz1R_kgm2"] for r in topo],
+                      out / "zz1r_vs_k.png")
     return topo_data
+
+
+def _target_cell(t):
+    rel = t.get("reliability") or {}
+    return f"p_fail = {rel['p_fail']:g}" if rel.get("target") == "probability" \
+        else f"{t['k']:g}"
 
 
 def _mm(value):
@@ -346,7 +361,7 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
         ]
         for t in topo:
             rows.append(
-                f"| {t['k']:g} | {t['zz1R_kgm2']:.5f} | {t['zz1R_kgm2'] / z2:.3f} | "
+                f"| {_target_cell(t)} | {t['zz1R_kgm2']:.5f} | {t['zz1R_kgm2'] / z2:.3f} | "
                 f"{t['zz1_kgm2']:.5f} | {t['link_mass_kg']:.3f} | "
                 f"{max(t['verification']['max_ud_m'].values()) * 1e3:.4f} | "
                 f"{t['verification']['satisfied']} | {t['discreteness']:.3f} | "
@@ -361,7 +376,7 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
             pt = t.get("part")
             if pt:
                 ud = pt["max_ud_m"]
-                rows.append(f"| {t['k']:g} | {t.get('grayness_pct', math.nan):.2f} | "
+                rows.append(f"| {_target_cell(t)} | {t.get('grayness_pct', math.nan):.2f} | "
                             f"{pt['zz1R_kgm2']:.5f} | "
                             f"{max(ud['same_mesh'].values()) * 1e3:.4f} | "
                             f"{max(ud['refined_mesh'].values()) * 1e3:.4f} | "
@@ -377,6 +392,13 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for m in mc:
+            if m.get("k") is None:   # a probability design: no Table 8 row, no k bound
+                tg = m["target"]
+                rows.append(
+                    f"| p_fail = {tg['p_fail']:g} | {m['samples']} | {m['unacceptable']} | "
+                    f"{100 * m['fraction']:.4f} | [{100 * m['ci95'][0]:.4f}, "
+                    f"{100 * m['ci95'][1]:.4f}] | - | - | - | - | - |")
+                continue
             p8 = m["paper_table8"]
             t = m.get("taylor_vs_mc", {"mean_rel_err": math.nan, "std_rel_err": math.nan})
             p8_count = "-" if p8["unacceptable"] is None else p8["unacceptable"]

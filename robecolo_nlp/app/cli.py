@@ -152,14 +152,17 @@ def cmd_solve_lengths(args):
     return EXIT_OK
 
 
-def topology_paths(out, k_values):
-    """k -> (result JSON, densities NPZ) that solve-topology writes."""
+def topology_paths(out, targets):
+    """target tag (k3, p0.0002) -> (result JSON, densities NPZ) that solve-topology writes."""
+    from ..topology.targets import target_tag
+
     out = Path(out)
     paths = {}
-    for k in k_values:
-        json_path = out if len(k_values) == 1 else \
-            out.with_name(f"{out.stem}_k{validate.k_label(k)}{out.suffix}")
-        paths[k] = (json_path, json_path.with_suffix(".npz"))
+    for t in targets:
+        tag = target_tag(t)
+        json_path = out if len(targets) == 1 else \
+            out.with_name(f"{out.stem}_{tag}{out.suffix}")
+        paths[tag] = (json_path, json_path.with_suffix(".npz"))
     return paths
 
 
@@ -167,19 +170,31 @@ def cmd_solve_topology(args):
     from ..solvers.config import load_solver_config
     from ..topology.design import with_element_size
     from ..topology.solve import solve_k_values
+    from ..topology.targets import KTarget, make_target, target_tag, target_text
     from .inputs import topology_lengths
     from .plots import link_shapes
 
     _stage("reading the inputs")
-    k_values = validate.k_values(args.k)
+    if args.k is not None and args.p_fail is not None:
+        raise SpecError("--k and --p-fail: give one reliability target, a reliability factor "
+                        "k (eq. 10) or a failure probability, not both")
+    if args.p_fail is not None:
+        p_values = sorted(validate.p_fail_values(args.p_fail), reverse=True)
+        k_values = None
+    else:
+        k_values = validate.k_values(args.k if args.k is not None else "3")
     h = None if args.element_size is None else validate.element_size(args.element_size)
     if Path(args.out).suffix.lower() == ".npz":
         raise SpecError(f"--out: {args.out} ends in .npz, where the densities go (beside the "
                         f"JSON); give the result JSON, e.g. {Path(args.out).with_suffix('.json')}")
     if args.plot:
         validate.check_plot("--plot", args.plot)
-    paths = topology_paths(args.out, k_values)
-    outputs = [(f"--out (k = {k:g})", p) for k, (j, n) in paths.items() for p in (j, n)]
+    # the targets are built once the spec is read; their file names are known now
+    names = [KTarget(k) for k in k_values] if k_values is not None else \
+        [("probability", p) for p in p_values]
+    paths = topology_paths(args.out, [n if hasattr(n, "kind") else _ProbabilityName(n[1])
+                                      for n in names])
+    outputs = [(f"--out ({tag})", p) for tag, (j, n) in paths.items() for p in (j, n)]
     inputs = [i for i in (_spec_input(args), _solver_input("--solver", args.solver),
                           *_inputs_of(args, "lengths")) if i]
     validate.check_outputs(outputs + [("--plot", args.plot)], inputs)
@@ -187,6 +202,9 @@ def cmd_solve_topology(args):
     if h is not None:
         spec = with_element_size(spec, h)
     validate.check_loads(spec)
+    targets = [KTarget(k) for k in k_values] if k_values is not None else \
+        [make_target(spec, p, "probability") for p in p_values]
+    k_values = targets
     cfg = load_solver_config(args.solver)
     cfg.check_problem("topology")
     if args.lengths in ("paper", "reference"):
@@ -197,7 +215,8 @@ def cmd_solve_topology(args):
     _stage("judging the lengths (--lengths)")
     lengths = topology_lengths(spec, args.lengths)
     validate.check_mesh_size(spec, lengths.l1, "--element-size" if h else "topology.element_size_m")
-    _stage(f"the topology solve (solve-topology, k = {', '.join(f'{k:g}' for k in k_values)})")
+    _stage(f"the topology solve (solve-topology, "
+           f"{', '.join(target_text(t) for t in targets)})")
     from .runner import runner_from_options, solve_k_independently
 
     runner = runner_from_options(args.runner, args.scheduler)
@@ -214,28 +233,29 @@ def cmd_solve_topology(args):
     _stage("writing the outputs")
     shapes, failed, unconverged = [], [], []
     for res in results:
-        path = paths[res.k][0]
+        tag, text = target_tag(res), target_text(res)
+        path = paths[tag][0]
         v = res.verification
         worst = max(v["max_ud_m"].values())
         if not v.get("satisfied", False):
-            failed.append(f"k = {res.k:g} (max u_d {worst * 1e3:.4f} mm > "
+            failed.append(f"{text} (max u_d {worst * 1e3:.4f} mm > "
                           f"{v['u_max_m'] * 1e3:g} mm)")
-            print(f"k = {res.k:g}: NOT satisfied, max u_d {worst * 1e3:.4f} mm on "
+            print(f"{text}: NOT satisfied, max u_d {worst * 1e3:.4f} mm on "
                   f"{v['grid_points']} configurations; not written")
             continue
         data = res.write(path, model.mesh)
         part = data["part"]
         part_ud = max(max(u.values()) for u in part["max_ud_m"].values())
-        print(f"k = {res.k:g}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2, max u_d "
+        print(f"{text}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2, max u_d "
               f"{worst * 1e3:.4f} mm (eroded design) on {v['grid_points']} configurations; "
               f"part u_d {part_ud * 1e3:.4f} mm, M_nd {data['grayness_pct']:.2f} %; "
               f"{data['solver']['iterations']} iterations, {data['solver']['wall_s']:.1f} s, "
               f"{data['solver']['status']} -> {path}")
         if not part["satisfied"]:
-            failed.append(f"k = {res.k:g} (the part: max u_d {part_ud * 1e3:.4f} mm)")
+            failed.append(f"{text} (the part: max u_d {part_ud * 1e3:.4f} mm)")
         if not data["solver"]["converged"]:
-            unconverged.append(f"k = {res.k:g} ({data['solver']['status']})")
-        shapes.append((res.k, res.rho_physical, res.part, res.outline_mm))
+            unconverged.append(f"{text} ({data['solver']['status']})")
+        shapes.append((text, res.rho_physical, res.part, res.outline_mm))
     if args.plot and shapes:
         link_shapes(model.mesh, shapes, args.plot)
     if unconverged and not failed:
@@ -247,6 +267,15 @@ def cmd_solve_topology(args):
     return EXIT_OK
 
 
+class _ProbabilityName:
+    """A probability target's name before the spec is read (for the file names)."""
+
+    kind = "probability"
+
+    def __init__(self, p_fail):
+        self.p_fail = p_fail
+
+
 def cmd_montecarlo(args):
     import numpy as np
 
@@ -256,17 +285,23 @@ def cmd_montecarlo(args):
     from ..topology.result import TopologyResult
     from .plots import mc_histogram
 
+    from ..checks.montecarlo import samples_for
+
     _stage("reading the inputs")
-    n = validate.samples(args.samples)
+    n = validate.samples_or_auto(args.samples)
     seed = validate.seed(args.seed)
     grid = validate.grid(args.grid)
-    validate.check_montecarlo_size(n, grid)
+    if n is not None:
+        validate.check_montecarlo_size(n, grid)
     if args.plot:
         validate.check_plot("--plot", args.plot)
     validate.check_outputs([("--json", args.json), ("--plot", args.plot)],
                            [("--design", args.design)])
     result = TopologyResult.from_file(args.design)
-    robot = RobotDescription.from_result(result)
+    robot = RobotDescription.from_result(result, use_part=args.compliance == "part")
+    if n is None:   # auto: 50 000, or ~200 expected failures at a probability target
+        n = samples_for(robot.p_fail) if robot.p_fail is not None else 50_000
+        validate.check_montecarlo_size(n, grid)
     validate.check_robot(result, robot, grid, args.design)
     # no spread, no Taylor comparison (every robot is the mean robot)
     rel = ReliabilityModel(robot.e_mean, robot.e_std, result.moments) if robot.e_std > 0 \
@@ -277,17 +312,23 @@ def cmd_montecarlo(args):
     worst = out.pop("_worst")
     validate.check_montecarlo_finite(out, worst, args.design)
     out["design"] = args.design
-    print(f"k = {robot.k:g}: {out['unacceptable']} of {out['samples']} robots exceed "
-          f"{robot.u_max * 1e3:.1f} mm ({100 * out['fraction']:.3f} %, 95 % CI "
-          f"[{100 * out['ci95'][0]:.3f}, {100 * out['ci95'][1]:.3f}] %); paper Table 8: "
-          f"{out['paper_table8']['unacceptable']}; {out['wall_s']:.2f} s")
+    what = f"k = {robot.k:g}" if robot.k is not None else f"p_fail = {robot.p_fail:g}"
+    tail = f"paper Table 8: {out['paper_table8']['unacceptable']}" if robot.k is not None \
+        else (f"target {'met' if out['target']['met'] else 'MISSED'} (95 % upper bound "
+              f"{out['target']['upper95_over_target']:.2f} x p_fail, estimate "
+              f"{out['target']['estimate_over_target']:.2f} x p_fail)")
+    print(f"{what} ({robot.source}'s compliance, {robot.law.distribution} moduli): "
+          f"{out['unacceptable']} of {out['samples']} robots exceed "
+          f"{robot.u_max * 1e3:.1f} mm ({100 * out['fraction']:.4f} %, 95 % CI "
+          f"[{100 * out['ci95'][0]:.4f}, {100 * out['ci95'][1]:.4f}] %); {tail}; "
+          f"{out['wall_s']:.2f} s")
     if "taylor_vs_mc" in out:
         t = out["taylor_vs_mc"]
         print(f"  Taylor vs Monte Carlo at q*: mean error {100 * t['mean_rel_err']:.2f} %, "
               f"std error {100 * t['std_rel_err']:.2f} %")
     _stage("writing the outputs")
     if args.plot:
-        mc_histogram(worst, robot.u_max, args.plot, title=f"k = {robot.k:g}")
+        mc_histogram(worst, robot.u_max, args.plot, title=what, p_fail=robot.p_fail)
     if args.json:
         write_json(args.json, out)
         print(f"wrote {args.json}")
@@ -299,11 +340,18 @@ def cmd_run(args):
 
     _stage("reading the inputs")
     samples = None if args.samples is None else validate.samples(args.samples)
+    spec = _spec(args)
+    if args.p_fail is not None:
+        from dataclasses import replace
+
+        spec = replace(spec, reliability=replace(
+            spec.reliability, target="probability",
+            p_fail_values=validate.p_fail_values(args.p_fail)))
     from .runner import runner_from_options
 
     runner = runner_from_options(args.runner, args.scheduler)
     try:
-        summary = run(_spec(args), args.out, quick=args.quick, solver_path=args.solver,
+        summary = run(spec, args.out, quick=args.quick, solver_path=args.solver,
                       topology_solver_path=args.topology_solver,
                       topology_lengths=args.topology_lengths, samples=samples,
                       resume=args.resume, spec_path=args.spec, runner=runner)
@@ -358,8 +406,12 @@ def build_parser():
     common(sp)
     sp.add_argument("--lengths", default="paper",
                     help="'paper' (Table 2 and its judged rectangle) or a solve-lengths JSON")
-    sp.add_argument("--k", default="3",
-                    help="reliability factor(s) >= 0, each once, e.g. 3 or 2,3,4,5")
+    sp.add_argument("--k", default=None,
+                    help="reliability factor(s) >= 0, each once, e.g. 3 or 2,3,4,5 "
+                         "(default: 3; exclusive with --p-fail)")
+    sp.add_argument("--p-fail", default=None,
+                    help="design for failure probabilities instead, 0 < p < 0.5, e.g. 1e-3 "
+                         "or 3.2e-3,2e-4 (the worst |u| over the workspace > u_max)")
     sp.add_argument("--solver", default=DEFAULT_TOPOLOGY_SOLVER,
                     help="solver settings: a TOML file or a shipped name (default: %(default)s)")
     sp.add_argument("--out", default="results/topology.json",
@@ -379,8 +431,14 @@ def build_parser():
     sp = sub.add_parser("montecarlo", help="NumPy Monte Carlo check of an optimised robot "
                                            "(everything it needs is in the result file)")
     sp.add_argument("--design", required=True, help="a solve-topology result JSON")
-    sp.add_argument("--samples", default="50000",
-                    help=f"robots, 2 to {validate.MAX_SAMPLES:,} (default: %(default)s)")
+    sp.add_argument("--samples", default="auto",
+                    help=f"robots, 2 to {validate.MAX_SAMPLES:,}, or auto: 50 000, or for a "
+                         f"probability design enough for 200 failures at p_fail "
+                         f"(default: %(default)s)")
+    sp.add_argument("--compliance", choices=("part", "design"), default="part",
+                    help="the link compliance checked: the part as cut (re-analysed, when the "
+                         "result has one) or the design the constraints hold for (the eroded "
+                         "design) (default: %(default)s)")
     sp.add_argument("--seed", default="0", help="random seed >= 0")
     sp.add_argument("--grid", nargs=2, default=["41", "11"], metavar=("NX", "NY"),
                     help=f"workspace grid, boundary included, >= 2 each, at most "
@@ -411,7 +469,10 @@ def build_parser():
                     help="lengths fed to the topology stage")
     sp.add_argument("--samples", default=None,
                     help="Monte Carlo robots per design, >= 2 (default 50 000; 10 000 with "
-                         "--quick)")
+                         "--quick; a probability design gets at least 200 / p_fail)")
+    sp.add_argument("--p-fail", default=None,
+                    help="design for these failure probabilities instead of the spec's k "
+                         "values, e.g. 3.2e-3,1.1e-3 (sets reliability.target = probability)")
     sp.set_defaults(func=cmd_run)
     return p
 

@@ -82,19 +82,20 @@ def link_shapes(mesh, shapes, path, title="Optimised proximal link"):
            (mesh.y0 + mesh.ny * mesh.h) * 1e3]
     for row, shape in zip(axes, shapes):
         k, rho = shape[0], shape[1]
+        k = k if isinstance(k, str) else f"k = {k:g}"
         if with_parts:
             row[0].imshow(mesh.to_image(shape[2], fill=0.0), origin="lower", cmap="gray_r",
                           vmin=0, vmax=1, extent=ext, interpolation="nearest")
-            row[0].set_title(f"k = {k:g}: the part (0.5 level set)", fontsize=9)
+            row[0].set_title(f"{k}: the part (0.5 level set)", fontsize=9)
         density_ax = row[-1]
         density_ax.imshow(mesh.to_image(rho, fill=0.0), origin="lower", cmap="gray_r", vmin=0,
                           vmax=1, extent=ext, interpolation="nearest")
         if with_parts:
             for line in shape[3]:
                 density_ax.plot(line[:, 0], line[:, 1], "-", color="#d62728", lw=0.7)
-            density_ax.set_title(f"k = {k:g}: blueprint densities and the outline", fontsize=9)
+            density_ax.set_title(f"{k}: blueprint densities and the outline", fontsize=9)
         else:
-            density_ax.set_title(f"k = {k:g}", fontsize=9)
+            density_ax.set_title(k, fontsize=9)
         for ax in row:
             ax.set_ylabel("y [mm]", fontsize=8)
             ax.tick_params(labelsize=7)
@@ -120,14 +121,44 @@ def zz1r_versus_k(ks, values, path, paper_ratio=2.0):
     return path
 
 
-def mc_histogram(worst, u_max, path, title=""):
+def mc_histogram(worst, u_max, path, title="", p_fail=None):
+    """The distribution of the worst deflection, u_max, and (for a probability design) the
+    (1 - p_fail) quantile of the sample: at or left of u_max when the target is met."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
     ax.hist(worst * 1e3, bins=120, color="#8c564b", alpha=0.8)
     ax.axvline(u_max * 1e3, color="r", lw=1.5, label=f"u_max = {u_max * 1e3:.2f} mm")
+    if p_fail is not None:
+        q = float(np.quantile(worst, 1.0 - p_fail))
+        ax.axvline(q * 1e3, color="k", lw=1.0, ls="--",
+                   label=f"(1 - p_fail) quantile, p_fail = {p_fail:g}: {q * 1e3:.4f} mm")
+        ax.set_yscale("log")
     frac = np.mean(worst > u_max)
     ax.set_xlabel("worst in-plane deflection over the workspace [mm]")
     ax.set_ylabel("robots")
     ax.set_title(f"Monte Carlo {title}: {100 * frac:.3f} % above u_max", fontsize=9)
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+def zz1r_versus_probability(routes, path):
+    """zz1R against the checked failure fraction, one line per route.
+
+    ``routes``: {name: [(fraction, (lo, hi), zz1R), ...]} (Wilson 95 % intervals).
+    """
+    fig, ax = plt.subplots(figsize=(5.6, 3.6))
+    for (name, points), marker in zip(routes.items(), "os^v"):
+        points = sorted(points)
+        f = np.array([p[0] for p in points])
+        lo = np.array([p[1][0] for p in points])
+        hi = np.array([p[1][1] for p in points])
+        z = np.array([p[2] for p in points])
+        ax.errorbar(f, z, xerr=[f - lo, hi - f], fmt=marker + "-", capsize=2, label=name)
+    ax.set_xscale("log")
+    ax.set_xlabel("failure fraction checked by Monte Carlo (95 % interval)")
+    ax.set_ylabel("zz1R [kg m^2]")
+    ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     save_figure(fig, path)
     plt.close(fig)

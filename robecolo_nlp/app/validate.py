@@ -107,6 +107,19 @@ def k_values(text, option="--k"):
     return check_distinct_k(values, option)
 
 
+def p_fail_values(text, option="--p-fail"):
+    """Failure probabilities in (0, 0.5) (the rule of reliability.p_fail_values), each once."""
+    values = [_value(option, v, "reliability.p_fail")
+              for v in _number_list(option, text, "1e-3,2e-4")]
+    seen = set()
+    for p in values:
+        if f"{p:g}" in seen:
+            raise SpecError(f"{option}: p_fail = {p!r} is given twice (to 6 significant "
+                            f"digits); give each target once")
+        seen.add(f"{p:g}")
+    return tuple(values)
+
+
 def check_distinct_k(values, option="topology.k_values"):
     """Each k at most MAX_K and naming its own files."""
     seen = {}
@@ -144,6 +157,13 @@ def fov_sweep(text):
 
 def samples(text, option="--samples"):
     return parse_integer(option, text, low=2, high=MAX_SAMPLES)
+
+
+def samples_or_auto(text, option="--samples"):
+    """A number of robots, or None for 'auto' (chosen from the design's target)."""
+    if isinstance(text, str) and text.strip().lower() == "auto":
+        return None
+    return samples(text, option)
 
 
 def seed(text):
@@ -222,7 +242,7 @@ def check_robot(result, robot, grid_shape, path):
     def bad(msg):
         raise SpecError(f"{path}: {msg}")
 
-    if result.k > MAX_K:
+    if result.k is not None and result.k > MAX_K:
         bad(f"k: {result.k!r} is above {MAX_K:g}")
     # the design's compliance, and the one the checker uses (the part's when there is one)
     compliances = [("link_compliance", result.link_compliance, result.modulus_Pa)]

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SolveError
+from ..errors import SolveError, SpecError
 from ..model.kinematics import posture
 from ..model.moduli import ModuliLaw
 from ..spec import WORKING_MODES
@@ -162,7 +162,7 @@ def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11
                    reliability=None):
     t0 = time.perf_counter()
     if robot.optimiser_seed is not None and int(seed) == int(robot.optimiser_seed):
-        raise SolveError(f"montecarlo: seed {seed} is the optimiser's own sample seed; "
+        raise SpecError(f"--seed: {seed} is the optimiser's own sample seed; "
                          f"a check needs a seed the optimiser did not use (--seed)")
     rng = np.random.default_rng(seed)
     law = robot.law or ModuliLaw("normal", robot.e_mean, robot.e_std)

@@ -1,9 +1,10 @@
 """The topology NLP at one SIMP penalty, one projection sharpness and one set q*.
 
 min_x  f = scale * zz1(dilated design)                       (the heaviest part)
-s.t.   g = g_scale * (u_d^2 - u_lim^2) / u_lim^2 <= 0        for the eroded design (the
-                                                             softest part), at every
-                                                             (configuration, load) in q*
+s.t.   g(c) <= 0    the reliability target's rows (``targets``) in the eroded design's
+                    (the softest part's) compliance c: for k, g = g_scale (u_d^2 -
+                    u_lim^2) / u_lim^2 at every (configuration, load) in q*; for a failure
+                    probability, one row on a sample quantile of the worst deflection
 
 Variables x: densities of the design (non-passive) elements.  One FE
 factorisation per distinct x (cached) serves the value and the Jacobian of g
@@ -58,11 +59,12 @@ class Profile:
 class TopologyNLP:
     """Objective, constraints, exact first derivatives and a diagonal Hessian."""
 
-    def __init__(self, model, robot, grid, critical, k, penalty, beta, margin, scale, g_scale,
-                 const, asymptote=0.5, profile=None):
+    def __init__(self, model, robot, grid, critical, target, penalty, beta, margin, scale,
+                 g_scale, const, asymptote=0.5, profile=None):
         self.model, self.robot, self.penalty, self.beta = model, robot, penalty, beta
-        self.G = robot.constraint_function(grid, critical, k, margin)
-        self.m = len(critical)
+        # the reliability target's rows in c = (cxx, cxy, cyy): (g, dg/dc) (``targets``)
+        self.G = target.constraint(robot, grid, critical, margin)
+        self.m = self.G.rows
         self.scale, self.g_scale, self.const = scale, g_scale, const
         self.asymptote = asymptote
         self.profile = profile or Profile()
@@ -76,8 +78,8 @@ class TopologyNLP:
         c, dc, _ = self.model.compliance(x, self.penalty, self.beta)
         t1 = time.perf_counter()
         g, dg_dc = self.G(c)
-        self._g = self.g_scale * np.asarray(g).ravel()
-        self._dg = self.g_scale * (np.asarray(dg_dc) @ dc)
+        self._g = self.g_scale * g
+        self._dg = self.g_scale * (dg_dc @ dc)
         t2 = time.perf_counter()
         zz1, dzz1 = self.model.dilated_inertia(x, self.beta)
         self._f, self._df = self.scale * zz1, self.scale * dzz1

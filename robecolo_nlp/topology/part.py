@@ -86,9 +86,13 @@ def rasterise(polylines_mm, mesh):
     return ((inside % 2 == 1) | mesh.passive).astype(float)
 
 
-def analyse_part(spec, lengths, model, blueprint, k, refine=2):
+def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=2):
     """The part of a blueprint, re-analysed (a) on the same mesh and (b) from its outline on a
-    mesh ``refine`` times finer.  Returns (``part`` section dict, 0/1 field, outline)."""
+    mesh ``refine`` times finer, for the reliability ``target`` (a k, or a ``targets``
+    target).  Returns (``part`` section dict, 0/1 field, outline)."""
+    from .targets import KTarget
+
+    target = target if hasattr(target, "kind") else KTarget(target)
     t, m = spec.topology, spec.material
     robot = RobotData.from_spec(spec, lengths)
     grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
@@ -101,8 +105,8 @@ def analyse_part(spec, lengths, model, blueprint, k, refine=2):
     comp_b, _ = fine_fe.analyse(model.simp_weights(solid_fine, 1.0), sensitivities=False)
 
     def worst(comp):
-        ud = robot.ud_grid(grid, (comp[0, 0], comp[0, 1], comp[1, 1]), k)
-        return {f"f{i + 1}": float(ud[i].max()) for i in range(ud.shape[0])}
+        return target.verify(robot, grid, (comp[0, 0], comp[0, 1], comp[1, 1]),
+                             critical)["max_ud_m"]
 
     ud_a, ud_b = worst(comp_a), worst(comp_b)
     h = t.element_size_m
@@ -117,7 +121,7 @@ def analyse_part(spec, lengths, model, blueprint, k, refine=2):
         "link_compliance": compliance_record(comp_b / m.E_mean_Pa, m.E_mean_Pa),
         "link_compliance_same_mesh": compliance_record(comp_a / m.E_mean_Pa, m.E_mean_Pa),
         "max_ud_m": {"same_mesh": ud_a, "refined_mesh": ud_b},
-        "u_max_m": robot.u_max, "k": k,
+        "u_max_m": robot.u_max, **target.to_dict(),
         "satisfied": bool(max(ud_a.values()) <= robot.u_max and
                           max(ud_b.values()) <= robot.u_max),
         "mass_kg": float(model.element_mass @ solid), "mass_refined_kg": fine_mass,

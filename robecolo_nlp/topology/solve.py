@@ -15,10 +15,11 @@ import numpy as np
 from ..errors import SolveError, check_interrupt
 from ..solvers.drivers import StopRule, make_driver
 from .design import LinkDesignModel
-from .nlp import Profile, TopologyNLP, worst_configurations
+from .nlp import Profile, TopologyNLP
 from .part import analyse_part
 from .result import TopologyResult
 from .robot import Lengths, RobotData, WorkspaceGrid
+from .targets import KTarget
 
 
 def continuation_stages(t):
@@ -40,7 +41,10 @@ WARM_START = {"ipopt": {"warm_start_init_point": "yes", "mu_init": 1e-4,
 
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
                    log=print, warm=None):
-    """Solve problem 2 for one k; returns a TopologyResult (raises SolveError).
+    """Solve problem 2 for one reliability target; returns a TopologyResult (raises SolveError).
+
+    ``k``: a number (the paper's eq. 10 with that k) or a target of ``targets``
+    (``KTarget``, ``ProbabilityTarget``).
 
     Continuation over (penalty, beta) stages (``continuation_stages``); then the
     whole verification grid is checked for the eroded design and violators join
@@ -51,6 +55,9 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     ``topology.warm_start_multipliers``.
     """
     driver = make_driver(solver_config, "topology")
+    target = k if hasattr(k, "kind") else KTarget(k)
+    k = target.k if target.kind == "k" else None
+    label = target.label
     t_all = time.perf_counter()
     t = spec.topology
     model = model or LinkDesignModel(spec, lengths.l1)
@@ -76,8 +83,8 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     p_last, b_last = stages[-1]
 
     c0, _, _ = model.compliance(x, stages[0][0], stages[0][1], sensitivities=False)
-    critical = worst_configurations(robot.ud_grid(grid, c0, k), [], per_load=1)
-    if warm is not None:   # the previous q* first, then whatever this k adds
+    critical = target.initial_critical(robot, grid, c0)
+    if warm is not None:   # the previous q* first, then whatever this target adds
         critical = list(dict.fromkeys([tuple(q) for q in warm["critical"]] + critical))
     history, total_iter, total_evals = [], 0, 0
     fe0 = dict(model.fe.stats)
@@ -90,8 +97,11 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     x_warm, beta_warm = x, stages[0][1]
     for rnd in range(t.max_exchange_rounds + 1):
         for stage, (p, beta) in enumerate(stages):
-            nlp = TopologyNLP(model, robot, grid, critical, k, p, beta, t.constraint_margin,
-                              scale, g_scale, const, profile=profile)
+            target.prepare(robot, grid, lambda: model.compliance(x, p, beta,
+                                                                 sensitivities=False)[0],
+                           critical)
+            nlp = TopologyNLP(model, robot, grid, critical, target, p, beta,
+                              t.constraint_margin, scale, g_scale, const, profile=profile)
             start = _warm_multipliers(lam, critical) \
                 if lam and t.warm_start_multipliers else None
             last = stage == len(stages) - 1
@@ -132,12 +142,12 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
                             "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
                             "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
                             "n_critical": len(critical), "fe_solves": nlp.evaluations})
-            log(f"    k={k:g} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
+            log(f"    {label} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
                 f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
                 f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "
                 f"{len(critical)} in q*")
             if not ok and gmax > 1e-2 and last:
-                raise SolveError(f"topology k={k}: design not satisfied: {solver_config.plugin} "
+                raise SolveError(f"topology {label}: design not satisfied: {solver_config.plugin} "
                                  f"stopped with {status} at an infeasible design "
                                  f"(max g = {gmax:.3g})",
                                  status=status, stats={"history": history,
@@ -145,32 +155,24 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             if stage < len(stages) - 1:
                 # the critical set moves with the design: near-active configurations join
                 # q* between continuation stages (each costs only a small robot model)
-                ud = robot.ud_grid(grid, nlp.compliance_at(x), k)
-                critical += worst_configurations(ud, critical, per_load=t.critical_per_round,
-                                                 u_max=robot.u_max * (1 - t.critical_band))
+                critical += target.near_active(robot, grid, nlp.compliance_at(x), critical,
+                                               t.critical_per_round, t.critical_band)
         stages = [(p_last, b_last)]  # later rounds: the final stage only
-        ud = robot.ud_grid(grid, nlp.compliance_at(x), k)
-        if np.all(ud <= robot.u_max):
+        c_now = nlp.compliance_at(x)
+        check = target.verify(robot, grid, c_now, critical)
+        if check["satisfied"]:
             break
-        new = worst_configurations(ud, critical, per_load=t.critical_per_round, tol=0.0,
-                                   u_max=robot.u_max)
-        log(f"    verification: max u_d = {ud.max() * 1e3:.4f} mm > u_max; "
-            f"{len(new)} configuration(s) join q*")
+        new = target.violators(robot, grid, c_now, critical, t.critical_per_round)
+        log(f"    verification: max u_d = {max(check['max_ud_m'].values()) * 1e3:.4f} mm > "
+            f"u_max; {len(new)} configuration(s) join q*")
         if not new:
             break
         critical += new
     c_fin, _, comp = model.compliance(x, p_last, b_last, sensitivities=False)
-    ud = robot.ud_grid(grid, c_fin, k)
-    verification = {
-        "design": "eroded",
-        "grid": list(t.verify_grid), "grid_points": int(grid.n),
-        "max_ud_m": {f"f{i + 1}": float(ud[i].max()) for i in range(ud.shape[0])},
-        "argmax": {f"f{i + 1}": [float(grid.x[j]), float(grid.y[j])]
-                   for i, j in enumerate(ud.argmax(axis=1))},
-        "u_max_m": robot.u_max,
-        "satisfied": bool(np.all(ud <= robot.u_max)),
-        "nlp_margin_rel": t.constraint_margin,
-    }
+    verification = {"design": "eroded", "grid": list(t.verify_grid),
+                    "grid_points": int(grid.n), "u_max_m": robot.u_max,
+                    **target.verify(robot, grid, c_fin, critical),
+                    "nlp_margin_rel": t.constraint_margin}
     wall = time.perf_counter() - t_all
     fe = {key: model.fe.stats[key] - fe0[key] for key in fe0}
     solver = {"backend": solver_config.backend, "plugin": solver_config.plugin,
@@ -180,12 +182,16 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
               "source": solver_config.source, "options": driver.options, "options_sent": sent,
               "casadi_version": ca.__version__, "linear_solver": model.fe.linear_solver,
               "profile": _profile(fe, profile, solver_time, wall, total_iter)}
+    if target.kind == "probability":
+        solver["profile"]["probability_constraint"] = dict(target.stats)
     result = build_result(spec, lengths, model, robot, k, x, b_last, comp, critical, grid,
                           verification, solver, history, lam)
+    result.extra["reliability"] = target.to_dict()
     result.warm_start["x"], result.warm_start["beta"] = x_warm, beta_warm
     # the part the workshop cuts, re-analysed: it, not the optimiser's design, is guaranteed
     section, result.part, result.outline_mm = analyse_part(spec, lengths, model,
-                                                           result.rho_physical, k)
+                                                           result.rho_physical, target,
+                                                           critical)
     result.extra["part"] = section
     verification["part_satisfied"] = section["satisfied"]
     solver["success"] = bool(solver["success"] and section["satisfied"])

@@ -10,6 +10,7 @@ from robecolo_nlp.topology.nlp import TopologyNLP
 from robecolo_nlp.topology.result import TopologyResult
 from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
 from robecolo_nlp.topology.solve import solve_topology
+from robecolo_nlp.topology.targets import KTarget
 
 # produced by this code at 4 mm (robust formulation, 9.4 mm features, beta up to 32,
 # NLopt MMA, CHOLMOD); the
@@ -90,7 +91,7 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
     model = LinkDesignModel(s, PAPER.l1)
     robot = RobotData.from_spec(s, PAPER)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
-    nlp = TopologyNLP(model, robot, grid, [(0, 0), (440, 1)], 3.0, 3.0, 8.0, 0.0, 1.0, 1.0,
+    nlp = TopologyNLP(model, robot, grid, [(0, 0), (440, 1)], KTarget(3.0), 3.0, 8.0, 0.0, 1.0, 1.0,
                       0.0)
     x = rng.uniform(0.3, 0.9, model.n_design)
     g, dg = nlp.constraints(x)

@@ -1,0 +1,351 @@
+"""Reliability targets of problem 2: what "reliable" means for the link design.
+
+The design enters the robot model only through the link's three compliance
+numbers c = (cxx, cxy, cyy) at unit modulus (``robot``), so a target is a
+function of c alone: its constraint rows g(c) with dg/dc (the NLP chains them
+with dc/dx from one FE solve), its verdict on the whole workspace grid, and
+the configurations that should join the exchange set q*.
+
+* ``KTarget``: the paper's eq. 10, u_d = E|u| + k sigma|u| <= u_max at every
+  (configuration, load) of q*, Taylor moments; one row per member of q*.
+* ``ProbabilityTarget``: P(W > u_max) <= p_fail, W the worst |u| over the
+  workspace and both loads for the four random moduli (the event the Monte
+  Carlo checker counts).  One row: a kernel-smoothed (1 - p') quantile of W
+  over a fixed sample of moduli vectors, q(c) <= u_max, with p' =
+  ``design_fraction`` * p_fail (docs/MODEL.md section 13).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import ndtr
+
+from ..model.moduli import ModuliLaw
+from .nlp import worst_configurations
+
+
+class KTarget:
+    kind = "k"
+
+    def __init__(self, k):
+        self.k = float(k)
+
+    @property
+    def label(self):
+        return f"k={self.k:g}"
+
+    def to_dict(self):
+        return {"target": "k", "k": self.k}
+
+    def ud_grid(self, robot, grid, c):
+        return robot.ud_grid(grid, c, self.k)
+
+    def initial_critical(self, robot, grid, c):
+        return worst_configurations(self.ud_grid(robot, grid, c), [], per_load=1)
+
+    def prepare(self, robot, grid, compliance, critical):
+        """Nothing to set up: eq. 10 is deterministic in c."""
+
+    def constraint(self, robot, grid, critical, margin):
+        """c -> (g (m,), dg/dc (m, 3)): (u_d^2 - u_lim^2) / u_lim^2 per member of q*."""
+        fun = robot.constraint_function(grid, critical, self.k, margin)
+
+        def evaluate(c):
+            g, dg = fun(c)
+            return np.asarray(g).ravel(), np.asarray(dg).reshape(len(critical), 3)
+
+        evaluate.rows = len(critical)
+        return evaluate
+
+    def near_active(self, robot, grid, c, critical, per_round, band):
+        return worst_configurations(self.ud_grid(robot, grid, c), critical,
+                                    per_load=per_round, u_max=robot.u_max * (1 - band))
+
+    def violators(self, robot, grid, c, critical, per_round):
+        return worst_configurations(self.ud_grid(robot, grid, c), critical, per_load=per_round,
+                                    tol=0.0, u_max=robot.u_max)
+
+    def verify(self, robot, grid, c, critical=None):
+        ud = self.ud_grid(robot, grid, c)
+        return {
+            "measure": "u_d = E|u| + k sigma|u| (Taylor), max over the grid",
+            "max_ud_m": {f"f{i + 1}": float(ud[i].max()) for i in range(ud.shape[0])},
+            "argmax": {f"f{i + 1}": [float(grid.x[j]), float(grid.y[j])]
+                       for i, j in enumerate(ud.argmax(axis=1))},
+            "satisfied": bool(np.all(ud <= robot.u_max)),
+        }
+
+
+# --------------------------------------------------------------------------
+# the deflection of sampled robots and its derivative in c
+# --------------------------------------------------------------------------
+
+def sampled_deflections(robot, grid, configs, c, e, gradient=False):
+    """|u| (S, Q) of S sampled robots (moduli e, (4, S)) at Q (configuration, load) pairs,
+    and with ``gradient`` d|u|/dc (S, Q, 3).
+
+    u = K^-1 f, K = sum_i k_i n_i n_i^T, k_i = 1 / (a_i / E_p,i + b / E_d,i), a_i = coef_i . c:
+    d|u|/dc = sum_i (k_i^2 / E_p,i) (n_i . v)(n_i . u) / |u| coef_i with v = K^-1 u.
+    """
+    cols = np.array([j for j, _ in configs], int)
+    forces = np.array([robot.loads[li] for _, li in configs], float)          # (Q, 2)
+    coef = grid.coef[:, :, cols]                                              # (2, 3, Q)
+    a = np.einsum("ikq,k->iq", coef, np.asarray(c, float))                    # (2, Q)
+    n1 = grid.units[0:2, cols]                                                # (2, Q)
+    n2 = grid.units[2:4, cols]
+    ep1, ep2, ed1, ed2 = (e[i][:, None] for i in range(4))                    # (S, 1)
+    k1 = 1.0 / (a[0] / ep1 + robot.b / ed1)                                   # (S, Q)
+    k2 = 1.0 / (a[1] / ep2 + robot.b / ed2)
+    kxx = k1 * n1[0] ** 2 + k2 * n2[0] ** 2
+    kxy = k1 * n1[0] * n1[1] + k2 * n2[0] * n2[1]
+    kyy = k1 * n1[1] ** 2 + k2 * n2[1] ** 2
+    inv_det = 1.0 / (kxx * kyy - kxy * kxy)
+    fx, fy = forces[:, 0], forces[:, 1]
+    ux = (kyy * fx - kxy * fy) * inv_det
+    uy = (kxx * fy - kxy * fx) * inv_det
+    norm = np.sqrt(ux * ux + uy * uy)
+    if not gradient:
+        return norm
+    vx = (kyy * ux - kxy * uy) * inv_det
+    vy = (kxx * uy - kxy * ux) * inv_det
+    w1 = k1 * k1 / ep1 * (n1[0] * vx + n1[1] * vy) * (n1[0] * ux + n1[1] * uy) / norm
+    w2 = k2 * k2 / ep2 * (n2[0] * vx + n2[1] * vy) * (n2[0] * ux + n2[1] * uy) / norm
+    grad = w1[..., None] * coef[0].T[None] + w2[..., None] * coef[1].T[None]   # (S, Q, 3)
+    return norm, grad
+
+
+def smoothed_quantile(w, level_count, h, below=0, dw=None):
+    """q with below + sum_s Phi((q - w_s) / h) = level_count (a kernel-smoothed quantile;
+    ``below`` samples are known to lie below q), and dq/dw_s-weighted dq/dc when dw is given.
+    """
+    w = np.asarray(w, float)
+    target = level_count - below
+
+    def excess(q):
+        return float(ndtr((q - w) / h).sum()) - target
+
+    lo, hi = float(w.min()) - 10 * h, float(w.max()) + 10 * h
+    if not target > 0:          # every active sample is above the level
+        return lo, (None if dw is None else np.zeros(dw.shape[-1]))
+    if target >= w.size:
+        return hi, (None if dw is None else np.zeros(dw.shape[-1]))
+    q = brentq(excess, lo, hi, xtol=1e-9 * h, rtol=1e-14)
+    if dw is None:
+        return q, None
+    phi = np.exp(-0.5 * ((q - w) / h) ** 2)
+    return q, (phi @ dw) / phi.sum()
+
+
+class ProbabilityTarget:
+    """P(worst |u| over the workspace > u_max) <= p_fail, by a smoothed sample quantile.
+
+    The NLP's sample: N = samples_per_failure / p' moduli vectors from the spec's law,
+    drawn once with the optimiser's seed (the checker must use another).  Only the
+    ``screen_factor`` * N p' samples with the largest worst deflection over q* at the
+    start of each stage are carried through the stage (``prepare``); the others are
+    counted as below the quantile, which ``verify`` re-checks on the whole sample.
+    """
+
+    kind = "probability"
+
+    def __init__(self, p_fail, reliability, law: ModuliLaw, u_max):
+        self.p_fail = float(p_fail)
+        self.p_design = reliability.design_fraction * self.p_fail
+        self.n_samples = int(math.ceil(reliability.samples_per_failure / self.p_design))
+        self.n_tail = self.p_design * self.n_samples      # expected samples above the level
+        self.n_keep = min(self.n_samples, int(math.ceil(reliability.screen_factor * self.n_tail)))
+        self.h = reliability.bandwidth_fraction * u_max
+        self.seed = reliability.seed
+        self.law = law
+        self.spec = reliability
+        self._e = None
+        self._active = None
+        self._below = 0
+        self.stats = {"prepare_s": 0.0, "prepares": 0, "evaluations": 0, "evaluate_s": 0.0}
+
+    @property
+    def label(self):
+        return f"p_fail={self.p_fail:g}"
+
+    @property
+    def level_count(self):
+        """Samples at or below the (1 - p') quantile."""
+        return (1.0 - self.p_design) * self.n_samples
+
+    def to_dict(self):
+        return {"target": "probability", "p_fail": self.p_fail,
+                "design_fraction": self.spec.design_fraction, "p_design": self.p_design,
+                "samples": self.n_samples, "seed": self.seed, "moduli": self.law.to_dict(),
+                "bandwidth_m": self.h, "screened_samples": self.n_keep,
+                "method": "kernel-smoothed (1 - p') sample quantile of the worst |u| <= u_max"}
+
+    @property
+    def moduli(self):
+        if self._e is None:
+            self._e, self.redrawn = self.law.sample(np.random.default_rng(self.seed),
+                                                    self.n_samples)
+        return self._e
+
+    def _worst_on(self, robot, grid, configs, c, e, chunk=100_000):
+        out = np.empty(e.shape[1])
+        for s0 in range(0, e.shape[1], chunk):
+            out[s0:s0 + chunk] = sampled_deflections(robot, grid, configs, c,
+                                                     e[:, s0:s0 + chunk]).max(axis=1)
+        return out
+
+    def _screen(self, robot, grid, c, configs):
+        """Indices of the n_keep samples with the largest worst |u| over configs, the count
+        below them, and the whole sample's worst |u| over configs."""
+        w = self._worst_on(robot, grid, configs, c, self.moduli)
+        keep = np.argpartition(-w, self.n_keep - 1)[:self.n_keep] \
+            if self.n_keep < w.size else np.arange(w.size)
+        return keep, w.size - keep.size, w
+
+    def prepare(self, robot, grid, compliance, critical):
+        """Screen the sample at the stage's start design (``compliance``: c, or a callable
+        giving it)."""
+        t0 = time.perf_counter()
+        c = compliance() if callable(compliance) else compliance
+        keep, self._below, _ = self._screen(robot, grid, c, critical)
+        self._active = self.moduli[:, keep]
+        self.stats["prepare_s"] += time.perf_counter() - t0
+        self.stats["prepares"] += 1
+
+    def initial_critical(self, robot, grid, c):
+        # the mean robot's worst per load, then what the tail robots add
+        critical = worst_configurations(robot.ud_grid(grid, c, 0.0), [], per_load=1)
+        self.prepare(robot, grid, c, critical)
+        return critical + self._tail_configurations(robot, grid, c, critical, per_round=4)
+
+    def constraint(self, robot, grid, critical, margin):
+        """c -> (g (1,), dg/dc (1, 3)): g = (q^2 - u_lim^2) / u_lim^2, q the smoothed quantile
+        of the worst |u| over q* of the screened sample."""
+        u_lim = robot.u_max * (1.0 - margin)
+        configs = list(critical)
+        e = self._active
+
+        def evaluate(c):
+            t0 = time.perf_counter()
+            norm, grad = sampled_deflections(robot, grid, configs, c, e, gradient=True)
+            arg = norm.argmax(axis=1)
+            rows = np.arange(norm.shape[0])
+            w, dw = norm[rows, arg], grad[rows, arg]
+            q, dq = smoothed_quantile(w, self.level_count, self.h, self._below, dw)
+            g = (q * q - u_lim * u_lim) / (u_lim * u_lim)
+            self.stats["evaluations"] += 1
+            self.stats["evaluate_s"] += time.perf_counter() - t0
+            return np.array([g]), (2.0 * q / (u_lim * u_lim) * dq)[None, :]
+
+        evaluate.rows = 1
+        return evaluate
+
+    def _grid_worst(self, robot, grid, c, e, chunk=2000):
+        """Per sample and load: worst |u| over the whole grid, and its configuration."""
+        n_loads = len(robot.loads)
+        worst = np.empty((n_loads, e.shape[1]))
+        where = np.empty((n_loads, e.shape[1]), int)
+        for li in range(n_loads):
+            configs = [(j, li) for j in range(grid.n)]
+            for s0 in range(0, e.shape[1], chunk):
+                norm = sampled_deflections(robot, grid, configs, c, e[:, s0:s0 + chunk])
+                where[li, s0:s0 + chunk] = norm.argmax(axis=1)
+                worst[li, s0:s0 + chunk] = norm.max(axis=1)
+        return worst, where
+
+    def _tail_configurations(self, robot, grid, c, critical, per_round, u_min=None):
+        """Configurations where the tail robots (the screened samples above the level, or
+        above u_min if that is lower) are worst, not yet in q*: the most frequent first."""
+        worst, where = self._grid_worst(robot, grid, c, self._active)
+        overall = worst.max(axis=0)
+        q, _ = smoothed_quantile(overall, self.level_count, self.h, self._below)
+        load = worst.argmax(axis=0)
+        tail = overall >= (q if u_min is None else min(q, u_min))
+        counts = {}
+        for s in np.flatnonzero(tail):
+            key = (int(where[load[s], s]), int(load[s]))
+            if key not in critical:
+                counts[key] = counts.get(key, 0) + 1
+        return [key for key, _ in sorted(counts.items(), key=lambda kv: -kv[1])][:per_round]
+
+    def near_active(self, robot, grid, c, critical, per_round, band):
+        return self._tail_configurations(robot, grid, c, critical, per_round,
+                                         u_min=robot.u_max * (1 - band))
+
+    def violators(self, robot, grid, c, critical, per_round):
+        if self.verify(robot, grid, c, critical)["satisfied"]:
+            return []
+        return self._tail_configurations(robot, grid, c, critical, per_round,
+                                         u_min=robot.u_max * (1 - 1e-12))
+
+    def verify(self, robot, grid, c, critical=None):
+        """On the whole sample: screened on q*, the kept robots on the whole grid; the
+        dropped robots are checked to stay below the level over q*."""
+        configs = list(critical) if critical else \
+            worst_configurations(robot.ud_grid(grid, c, 0.0), [], per_load=1)
+        keep, below, w_q = self._screen(robot, grid, c, configs)
+        e = self.moduli[:, keep]
+        worst, _ = self._grid_worst(robot, grid, c, e)
+        overall = worst.max(axis=0)
+        q, _ = smoothed_quantile(overall, self.level_count, self.h, below)
+        per_load = {f"f{li + 1}": smoothed_quantile(worst[li], self.level_count, self.h,
+                                                    below)[0] for li in range(worst.shape[0])}
+        failures = int(np.count_nonzero(overall > robot.u_max))
+        dropped = np.ones(w_q.size, bool)
+        dropped[keep] = False
+        dropped_above = int(np.count_nonzero(w_q[dropped] > q))
+        empirical = failures / self.n_samples
+        return {
+            "measure": "(1 - p') quantile of the worst |u| over the grid, both loads, "
+                       "of the optimiser's sample (kernel-smoothed)",
+            "quantile_m": q, "max_ud_m": per_load,
+            "sample_failures": failures, "sample_failure_fraction": empirical,
+            "p_design": self.p_design, "samples": self.n_samples,
+            "screened_samples": int(keep.size), "dropped_above_quantile": dropped_above,
+            "satisfied": bool(q <= robot.u_max and dropped_above == 0),
+        }
+
+
+def make_target(spec, value, kind=None):
+    """The target of one solve: ``kind`` "k" (value = k) or "probability" (value = p_fail);
+    by default the spec's ``reliability.target``."""
+    kind = kind or spec.reliability.target
+    if kind == "k":
+        return KTarget(value)
+    return ProbabilityTarget(value, spec.reliability, ModuliLaw.from_material(spec.material),
+                             spec.requirements.u_max_m)
+
+
+def target_of(obj):
+    """("k", k) or ("probability", p_fail) of a target, a TopologyResult or a number (a k)."""
+    if hasattr(obj, "kind"):
+        return (obj.kind, obj.k if obj.kind == "k" else obj.p_fail)
+    if hasattr(obj, "extra"):
+        rel = obj.extra.get("reliability") or {}
+        if rel.get("target") == "probability":
+            return ("probability", float(rel["p_fail"]))
+        return ("k", float(obj.k))
+    return ("k", float(obj))
+
+
+def target_tag(obj):
+    """How a target names its files: ``k3`` (topology_k3.json) or ``p0.0002``."""
+    kind, value = target_of(obj)
+    return f"k{value:g}" if kind == "k" else f"p{value:g}"
+
+
+def target_text(obj):
+    """``k = 3`` or ``p_fail = 0.0002``, for messages."""
+    kind, value = target_of(obj)
+    return f"k = {value:g}" if kind == "k" else f"p_fail = {value:g}"
+
+
+def spec_targets(spec):
+    """The targets of a sweep: the spec's k values, or its failure probabilities from the
+    loosest to the tightest (each warm-started from the previous design)."""
+    if spec.reliability.target == "k":
+        return [KTarget(k) for k in spec.topology.k_values]
+    return [make_target(spec, p, "probability")
+            for p in sorted(spec.reliability.p_fail_values, reverse=True)]
