@@ -320,7 +320,7 @@ class MaterialSpec:
     E_floor_fraction: float = 0.05
 
 
-#: the reliability targets of problem 2 (docs/MODEL.md section 13)
+#: the reliability targets of problem 2 (docs/MODEL.md section 15)
 RELIABILITY_TARGETS = ("k", "probability")
 E_DISTRIBUTIONS = ("normal", "lognormal")
 

@@ -205,7 +205,7 @@ def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11
             "p_fail": p, "optimiser_seed": robot.optimiser_seed,
             "expected_failures_at_target": p * samples,
             "upper95_over_target": hi / p, "estimate_over_target": (bad / samples) / p,
-            # the acceptance rule of docs/MODEL.md section 13: the target is met (upper
+            # the acceptance rule of docs/MODEL.md section 15: the target is met (upper
             # bound within 1.3 p) and not over-designed (estimate at least half of p)
             "met": bool(hi <= 1.3 * p), "not_over_designed": bool(bad / samples >= 0.5 * p)}
     if reliability is not None and robot.critical and robot.e_std > 0 and k is not None:

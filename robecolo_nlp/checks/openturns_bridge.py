@@ -277,9 +277,9 @@ def run_openturns(result_or_robot, method="form", grid=(41, 11), use_part=True, 
       The nearest design point found gives p_fail, beta and design_point; all distinct
       points the starts converged to are in ``design_points`` (nearest first), and
       ``p_fail_series`` is the multi-point FORM probability of their union
-      (1 - Phi_k(beta; alpha_i . alpha_j)); it counts the symmetric point too, which
-      changes it by < 1 % (it lies almost inside the union of the two legs' modes).  SORM's p_fail is
-      Breitung's, or Tvedt's where Breitung's is undefined (``sorm.formula``).
+      (1 - Phi_k(beta; alpha_i . alpha_j)); it counts the symmetric point too (by 0.3 %
+      in the tests: its mode lies almost inside the union of the two legs').  SORM's
+      p_fail is Breitung's, or Tvedt's where Breitung's is undefined (``sorm.formula``).
       The solver runs on g / u_max > 1, so that its absolute tolerances (1e-5) are
       relative ones.
     * ``subset``: ``ot.SubsetSampling``, ``samples`` per step (default 10 000),

@@ -12,7 +12,7 @@ the configurations that should join the exchange set q*.
   workspace and both loads for the four random moduli (the event the Monte
   Carlo checker counts).  One row: a kernel-smoothed (1 - p') quantile of W
   over a fixed sample of moduli vectors, q(c) <= u_max, with p' =
-  ``design_fraction`` * p_fail (docs/MODEL.md section 13).
+  ``design_fraction`` * p_fail (docs/MODEL.md section 15).
 """
 from __future__ import annotations
 
@@ -280,30 +280,41 @@ class ProbabilityTarget:
         return self._tail_configurations(robot, grid, c, critical, per_round,
                                          u_min=robot.u_max * (1 - 1e-12))
 
-    def verify(self, robot, grid, c, critical=None):
-        """On the whole sample: screened on q*, the kept robots on the whole grid; the
-        dropped robots are checked to stay below the level over q*."""
+    def verify(self, robot, grid, c, critical=None, max_passes=4):
+        """On the whole sample: screened on q*, the kept robots on the whole grid.
+
+        The screening set grows by the configurations where the near-tail kept robots are
+        worst until it holds them all (a robot worst elsewhere would have been screened
+        on the wrong configurations); the dropped robots are checked to stay below the
+        quantile on that set."""
         configs = list(critical) if critical else \
             worst_configurations(robot.ud_grid(grid, c, 0.0), [], per_load=1)
-        keep, below, w_q = self._screen(robot, grid, c, configs)
-        e = self.moduli[:, keep]
-        worst, _ = self._grid_worst(robot, grid, c, e)
-        overall = worst.max(axis=0)
-        q, _ = smoothed_quantile(overall, self.level_count, self.h, below)
+        for _ in range(max_passes):
+            keep, below, w_q = self._screen(robot, grid, c, configs)
+            e = self.moduli[:, keep]
+            worst, where = self._grid_worst(robot, grid, c, e)
+            overall = worst.max(axis=0)
+            q, _ = smoothed_quantile(overall, self.level_count, self.h, below)
+            load = worst.argmax(axis=0)
+            near = np.flatnonzero(overall >= min(q, robot.u_max) - 5 * self.h)
+            new = sorted({(int(where[load[s], s]), int(load[s])) for s in near} - set(configs))
+            if not new:
+                break
+            configs += new
         per_load = {f"f{li + 1}": smoothed_quantile(worst[li], self.level_count, self.h,
                                                     below)[0] for li in range(worst.shape[0])}
         failures = int(np.count_nonzero(overall > robot.u_max))
         dropped = np.ones(w_q.size, bool)
         dropped[keep] = False
         dropped_above = int(np.count_nonzero(w_q[dropped] > q))
-        empirical = failures / self.n_samples
         return {
             "measure": "(1 - p') quantile of the worst |u| over the grid, both loads, "
                        "of the optimiser's sample (kernel-smoothed)",
             "quantile_m": q, "max_ud_m": per_load,
-            "sample_failures": failures, "sample_failure_fraction": empirical,
+            "sample_failures": failures, "sample_failure_fraction": failures / self.n_samples,
             "p_design": self.p_design, "samples": self.n_samples,
-            "screened_samples": int(keep.size), "dropped_above_quantile": dropped_above,
+            "screened_samples": int(keep.size), "screening_configurations": len(configs),
+            "screening_complete": not new, "dropped_above_quantile": dropped_above,
             "satisfied": bool(q <= robot.u_max and dropped_above == 0),
         }
 

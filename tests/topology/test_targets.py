@@ -1,0 +1,163 @@
+"""The reliability targets: the probability constraint against finite differences and against
+the Monte Carlo checker (an independent code path), the moduli laws, the spec keys."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from robecolo_nlp.checks.montecarlo import (RobotDescription, run_montecarlo, wilson_interval,
+                                            worst_deflection)
+from robecolo_nlp.errors import SpecError
+from robecolo_nlp.model.moduli import ModuliLaw
+from robecolo_nlp.spec import parse_spec
+from robecolo_nlp.topology.robot import Lengths, RobotData, WorkspaceGrid
+from robecolo_nlp.topology.targets import (KTarget, ProbabilityTarget, make_target,
+                                           sampled_deflections, smoothed_quantile, target_tag)
+
+from ..checks.test_montecarlo import _robot
+
+PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, "y_max": 0.486},
+                "paper")
+E, S = 12.772e9, 2043.5e6
+
+
+@pytest.fixture(scope="module")
+def setting(spec):
+    robot = RobotData.from_spec(spec, PAPER)
+    grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
+    checker = _robot()
+    c = checker.link_compliance * checker.modulus_Pa
+    return spec, robot, grid, checker, (c[0, 0], c[0, 1], c[1, 1])
+
+
+def _probability(spec, p, **changes):
+    s = replace(spec, reliability=replace(spec.reliability, target="probability", **changes))
+    return s, make_target(s, p)
+
+
+def test_sampled_deflections_equal_the_checkers_worst(setting):
+    spec, robot, grid, checker, c = setting
+    e, _ = ModuliLaw("normal", E, S).sample(np.random.default_rng(3), 300)
+    configs = [(j, li) for li in range(2) for j in range(grid.n)]
+    ours = sampled_deflections(robot, grid, configs, c, e).max(axis=1)
+    theirs = worst_deflection(checker, e, grid.x, grid.y)
+    assert np.allclose(ours, theirs, rtol=1e-10)
+
+
+def test_deflection_gradient_against_finite_differences(setting):
+    spec, robot, grid, _, c = setting
+    e, _ = ModuliLaw("normal", E, S).sample(np.random.default_rng(4), 7)
+    configs = [(0, 0), (200, 1), (440, 1), (100, 0)]
+    _, grad = sampled_deflections(robot, grid, configs, c, e, gradient=True)
+    for i in range(3):
+        step = 1e-6 * max(abs(c[i]), 1e-3 * abs(c[0]))
+        up, down = list(c), list(c)
+        up[i] += step
+        down[i] -= step
+        fd = (sampled_deflections(robot, grid, configs, up, e)
+              - sampled_deflections(robot, grid, configs, down, e)) / (2 * step)
+        assert np.allclose(grad[..., i], fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
+
+
+def test_smoothed_quantile_is_the_sample_quantile_for_a_small_bandwidth():
+    w = np.random.default_rng(5).gamma(5.0, 1.0, 100_000)
+    q, _ = smoothed_quantile(w, 0.99 * w.size, 1e-4)
+    assert q == pytest.approx(np.quantile(w, 0.99), rel=1e-3)
+    # samples counted below, not carried: the same quantile
+    order = np.sort(w)
+    q_top, _ = smoothed_quantile(order[-5000:], 0.99 * w.size, 1e-4, below=w.size - 5000)
+    assert q_top == pytest.approx(q, rel=1e-12)
+
+
+def test_probability_constraint_gradient_against_finite_differences(setting):
+    spec, robot, grid, _, c = setting
+    _, target = _probability(spec, 0.03)
+    critical = [(j, li) for li in range(2) for j in (0, 20, 40, 205, 225, 410, 430, 450)]
+    target.prepare(robot, grid, c, critical)
+    g = target.constraint(robot, grid, critical, 0.0)
+    value, grad = g(c)
+    assert grad.shape == (1, 3) and value.shape == (1,)
+    for i in range(3):
+        step = 1e-5 * max(abs(c[i]), 1e-2 * abs(c[0]))
+        up, down = list(c), list(c)
+        up[i] += step
+        down[i] -= step
+        fd = (g(up)[0][0] - g(down)[0][0]) / (2 * step)
+        assert grad[0, i] == pytest.approx(fd, rel=2e-3, abs=1e-6 * np.abs(grad).max())
+    assert np.abs(grad).max() > 0
+
+
+@pytest.mark.parametrize("law", ["normal", "lognormal"])
+def test_constraint_value_matches_the_checker(setting, law):
+    """A design of known failure fraction (the checker, another seed): the target's sample
+    fraction agrees within the interval, and its quantile is where the checker's sample has
+    a fraction p' above it."""
+    spec, robot, grid, checker, c = setting
+    spec = replace(spec, material=replace(spec.material, E_distribution=law))
+    _, target = _probability(spec, 0.03)
+    v = target.verify(robot, grid, c, [(0, 0), (450, 1)])
+    checker = replace(checker, law=ModuliLaw(law, E, S))
+    e, _ = checker.law.sample(np.random.default_rng(0), 200_000)
+    worst = worst_deflection(checker, e, grid.x, grid.y)
+    known = np.mean(worst > robot.u_max)
+    lo, hi = wilson_interval(int(v["sample_failures"]), target.n_samples)
+    assert lo <= known <= hi, (known, lo, hi)
+    above = int(np.count_nonzero(worst > v["quantile_m"]))
+    lo, hi = wilson_interval(above, worst.size)
+    assert lo <= target.p_design <= hi
+    assert v["dropped_above_quantile"] == 0
+
+
+def test_lognormal_has_the_mean_and_sd_and_no_truncation():
+    law = ModuliLaw("lognormal", E, S)
+    e, redrawn = law.sample(np.random.default_rng(1), 400_000)
+    assert redrawn == 0 and e.min() > 0
+    assert e.mean() == pytest.approx(E, rel=2e-3) and e.std() == pytest.approx(S, rel=5e-3)
+    mu, sigma = law.log_params
+    assert np.log(e).mean() == pytest.approx(mu, abs=1e-3)
+
+
+def test_target_sizes_and_tags(spec):
+    _, t = _probability(spec, 2e-4)
+    assert t.p_design == pytest.approx(0.85 * 2e-4)
+    assert t.n_samples == int(np.ceil(1000 / (0.85 * 2e-4)))
+    assert t.n_keep == int(np.ceil(10 * t.n_tail)) and t.n_tail == pytest.approx(1000, rel=1e-3)
+    assert target_tag(t) == "p0.0002" and target_tag(KTarget(3)) == "k3"
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"target": "sigma"}, "reliability.target"),
+    ({"p_fail_values": [0.7]}, "reliability.p_fail_values.0"),
+    ({"p_fail_values": []}, "reliability.p_fail_values"),
+    ({"design_fraction": 2.0}, "reliability.design_fraction"),
+    ({"samples_per_failure": 1}, "reliability.samples_per_failure"),
+    ({"unknown": 1}, "reliability: unknown key"),
+])
+def test_reliability_spec_errors_name_the_field(spec, table, message):
+    import tomllib
+
+    from robecolo_nlp.files import shipped_file
+
+    data = tomllib.loads(shipped_file("problems", "robecolo.toml").read_text())
+    data["reliability"] = table
+    with pytest.raises(SpecError, match=message):
+        parse_spec(data)
+
+
+def test_material_distribution_is_a_choice(spec):
+    import tomllib
+
+    from robecolo_nlp.files import shipped_file
+
+    data = tomllib.loads(shipped_file("problems", "robecolo.toml").read_text())
+    data["material"]["E_distribution"] = "weibull"
+    with pytest.raises(SpecError, match="material.E_distribution.*'normal', 'lognormal'"):
+        parse_spec(data)
+
+
+def test_checker_refuses_the_optimisers_seed():
+    robot = replace(_robot(), p_fail=1e-2, optimiser_seed=5)
+    with pytest.raises(SpecError, match="seed"):
+        run_montecarlo(robot, 1000, seed=5)
+    out = run_montecarlo(robot, 20_000, seed=6)
+    assert out["target"]["p_fail"] == 1e-2 and "paper_table8" in out
