@@ -148,7 +148,35 @@ def main():
     if os.environ.get("BENCH_OUT"):
         with open(os.environ["BENCH_OUT"], "w") as fh:
             json.dump(rows, fh, indent=1)
+        figure(rows, os.path.splitext(os.environ["BENCH_OUT"])[0] + ".png")
+
+
+def figure(rows, path):
+    """zz1R against the checked failure fraction (eroded design), both routes."""
+    from robecolo_nlp.app.plots import zz1r_versus_probability
+    from robecolo_nlp.checks.montecarlo import wilson_interval
+
+    def point(fraction, n, z):
+        return (fraction, wilson_interval(int(round(fraction * n)), n), z)
+
+    k_points = {}
+    for r in rows:
+        for t in r["k_route"]["tried"]:
+            if t["fraction"] > 0:
+                k_points[(t["k"], r["samples"])] = point(t["fraction"], r["samples"],
+                                                         t["zz1R_kgm2"])
+    zz1r_versus_probability({
+        "probability route (p_fail = 3.2e-3 ... 2e-4)":
+            [point(r["eroded"]["fraction"], r["samples"], r["zz1R_kgm2"]) for r in rows],
+        "k route (k designs)": list(k_points.values())}, path)
+    return path
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if len(sys.argv) == 3 and sys.argv[1] == "--figure":   # redraw from a BENCH_OUT file
+        with open(sys.argv[2]) as fh:
+            print(figure(json.load(fh), os.path.splitext(sys.argv[2])[0] + ".png"))
+    else:
+        main()

@@ -83,3 +83,39 @@ def test_montecarlo_refuses_a_lengths_file(tmp_path, capsys):
     f.write_text('{"problem": "lengths"}')
     assert main(["montecarlo", "--design", str(f)]) == 2
     assert "not a solve-topology result" in capsys.readouterr().err
+
+
+def test_k_and_p_fail_are_exclusive_and_checked(tmp_path, capsys):
+    out = tmp_path / "t.json"
+    assert main(["solve-topology", "--k", "3", "--p-fail", "1e-3", "--out", str(out)]) == 2
+    assert "--k and --p-fail" in capsys.readouterr().err
+    assert main(["solve-topology", "--p-fail", "0.7", "--out", str(out)]) == 2
+    assert "--p-fail" in capsys.readouterr().err
+    assert main(["solve-topology", "--p-fail", "1e-3,0.001", "--out", str(out)]) == 2
+    assert "twice" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_probability_design_end_to_end(tmp_path, capsys):
+    """solve-topology --p-fail at 4 mm, then the checker on the eroded design with another
+    seed: within [0.5, 1.3] p by its 95 % interval; on the part: at most p."""
+    out = tmp_path / "t.json"
+    assert main(["solve-topology", "--lengths", "paper", "--p-fail", "1e-2",
+                 "--element-size", "0.004", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["k"] is None and data["reliability"]["target"] == "probability"
+    assert data["verification"]["satisfied"] and data["verification"]["quantile_m"] <= 2e-4
+    report = tmp_path / "mc.json"
+    assert main(["montecarlo", "--design", str(out), "--compliance", "design",
+                 "--json", str(report), "--plot", str(tmp_path / "mc.png")]) == 0
+    mc = json.loads(report.read_text())
+    assert mc["samples"] == 50_000 and mc["link_compliance_of"] == "design"
+    assert mc["ci95"][1] <= 1.3e-2 and mc["fraction"] >= 0.5e-2
+    assert mc["target"]["met"] and mc["target"]["not_over_designed"]
+    assert main(["montecarlo", "--design", str(out), "--json", str(tmp_path / "part.json")]) == 0
+    part = json.loads((tmp_path / "part.json").read_text())
+    assert part["link_compliance_of"] == "part" and part["fraction"] <= 1e-2
+    seed = str(data["reliability"]["seed"])
+    assert main(["montecarlo", "--design", str(out), "--seed", seed]) == 2
+    assert "optimiser" in capsys.readouterr().err
