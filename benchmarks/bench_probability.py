@@ -103,13 +103,17 @@ def main():
                 hi = k
                 break
             lo = k
-        for _ in range(5):   # regula falsi on log(fraction) within the bracket
+        for _ in range(6):   # regula falsi on log(fraction) within the bracket
             (k0, f0), (k1, f1) = [(k, f) for k, f, _, _ in pts if k == lo][0], \
                 [(k, f) for k, f, _, _ in pts if k == hi][0]
-            if f1 <= 0 or f0 <= 0 or abs(math.log(max(f1, 1e-12) / target)) < 0.1:
+            if f0 <= 0 or (f1 > 0 and abs(math.log(f1 / target)) < 0.1):
                 break
-            k = k0 + (k1 - k0) * (math.log(f0) - math.log(target)) / (math.log(f0) - math.log(f1))
-            k = min(max(k, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
+            if f1 > 0:
+                k = k0 + (k1 - k0) * (math.log(f0) - math.log(target)) / \
+                    (math.log(f0) - math.log(f1))
+                k = min(max(k, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
+            else:   # no failure seen at hi: halve the bracket
+                k = 0.5 * (lo + hi)
             res, wall, (bad, f, ci) = k_design(k, n)
             pts.append((k, f, res.zz1R_kgm2, wall))
             if abs(math.log(max(f, 1e-12) / target)) < 0.1:

@@ -415,7 +415,7 @@ def build_parser():
     sp.add_argument("--solver", default=DEFAULT_TOPOLOGY_SOLVER,
                     help="solver settings: a TOML file or a shipped name (default: %(default)s)")
     sp.add_argument("--out", default="results/topology.json",
-                    help="result JSON (densities in the .npz beside it; _k<k> added for sweeps)")
+                    help="result JSON (densities in the .npz beside it; _k<k> or _p<p> added for sweeps)")
     sp.add_argument("--runner", choices=("serial", "processes", "dask"), default=None,
                     help="solve the k values as independent cold solves through this runner "
                          "(default: one warm-started sweep in this process)")
