@@ -8,8 +8,10 @@ failures), on the eroded design (the one the constraint holds for) and on the
 part as cut.  Then, per level, the k whose design the same checker finds
 failing as often (k by bisection on log(fraction), each k warm-started from the
 nearest solved k), and the zz1R of both.  ``BENCH_P`` selects the levels,
-``BENCH_H`` the mesh size, ``BENCH_SOLVER`` the solver file; the table is also
-written to ``BENCH_OUT`` (JSON) when set.
+``BENCH_H`` the mesh size, ``BENCH_SOLVER`` the solver file, ``BENCH_DESIGN`` the
+design the constraints hold for (``topology.constraint_design``: eroded | blueprint);
+the table is also written to ``BENCH_OUT`` (JSON, and a PNG of zz1R against the
+checked fraction) when set.
 """
 from __future__ import annotations
 
@@ -48,10 +50,13 @@ def main():
     h = float(os.environ.get("BENCH_H", spec.topology.element_size_m))
     if h != spec.topology.element_size_m:
         spec = with_element_size(spec, h)
-    spec = replace(spec, reliability=replace(spec.reliability, target="probability"))
+    spec = replace(spec, reliability=replace(spec.reliability, target="probability"),
+                   topology=replace(spec.topology, constraint_design=os.environ.get(
+                       "BENCH_DESIGN", spec.topology.constraint_design)))
     cfg = load_solver_config(os.environ.get("BENCH_SOLVER", "mma.toml"))
     model = LinkDesignModel(spec, PAPER.l1)
-    print(f"mesh {model.n} elements ({h * 1e3:g} mm); solver {cfg.source}; checker seed "
+    print(f"mesh {model.n} elements ({h * 1e3:g} mm); constraints on the "
+          f"{model.constraint_design} design; solver {cfg.source}; checker seed "
           f"{CHECK_SEED}, optimiser seed {spec.reliability.seed}")
     rows, warm = [], None
     for p in sorted(levels, reverse=True):

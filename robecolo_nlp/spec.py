@@ -357,6 +357,7 @@ class TopologySpec:
     min_member_m: float = 0.006
     min_hole_m: float = 0.006
     robust_eta_offset: float = 0.25
+    constraint_design: str = "eroded"
     beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
     hessian: str = "diagonal"
     warm_start_multipliers: bool = False
@@ -565,6 +566,8 @@ def _parse_topology(t: Table) -> TopologySpec:
         robust_eta_offset=t.number("robust_eta_offset", d.robust_eta_offset, low=0.05,
                                    high=0.45),
         beta_continuation=beta,
+        constraint_design=t.choice("constraint_design", ("eroded", "blueprint"),
+                                   d.constraint_design),
         hessian=t.choice("hessian", ("diagonal", "lbfgs"), d.hessian),
         warm_start_multipliers=t.boolean("warm_start_multipliers", d.warm_start_multipliers),
         warm_start_beta=t.number("warm_start_beta", d.warm_start_beta, low=0.0),

@@ -134,6 +134,7 @@ class RobustDesigns:
     dilated: np.ndarray
     d_eroded: np.ndarray      # dP/d rho_tilde of each projection
     d_dilated: np.ndarray
+    d_blueprint: np.ndarray | None = None
 
 
 class LinkDesignModel:
@@ -144,6 +145,8 @@ class LinkDesignModel:
         self.domain = LinkDomain(l1, t.link_width_m, t.hole_diameter_m, t.ring_width_m,
                                  t.thickness_m)
         self.length_scale = LengthScale.from_spec(t)
+        #: the projection the stiffness constraints hold for (docs/MODEL.md section 12)
+        self.constraint_design = t.constraint_design
         t0 = time.perf_counter()
         self.poisson, self.linear_solver = m.poisson, t.linear_solver
         self.fe = link_model(self.domain, t.element_size_m, m.poisson, t.linear_solver)
@@ -189,9 +192,9 @@ class LinkDesignModel:
         ls = self.length_scale
         rt = self.filter @ self.embed(x)
         eroded, d_e = project(rt, ls.eta_eroded, beta)
-        blueprint, _ = project(rt, ls.eta_blueprint, beta)
+        blueprint, d_b = project(rt, ls.eta_blueprint, beta)
         dilated, d_d = project(rt, ls.eta_dilated, beta)
-        self._designs = RobustDesigns(rt, eroded, blueprint, dilated, d_e, d_d)
+        self._designs = RobustDesigns(rt, eroded, blueprint, dilated, d_e, d_d, d_b)
         self._designs_key = key
         return self._designs
 
@@ -199,16 +202,19 @@ class LinkDesignModel:
         return self.rho_min + (1.0 - self.rho_min) * np.clip(rho_bar, 0.0, 1.0) ** p
 
     def compliance(self, x, p, beta, sensitivities=True):
-        """(cxx, cxy, cyy) of the *eroded* design at unit E and d/dx (3, n_design);
-        without sensitivities the whole 3 x 3 compliance matrix instead."""
+        """(cxx, cxy, cyy) of the constraint design (``topology.constraint_design``: the
+        eroded one by default) at unit E and d/dx (3, n_design); without sensitivities the
+        whole 3 x 3 compliance matrix instead."""
         d = self.designs(x, beta)
-        weights = self.simp_weights(d.eroded, p)
+        rho = getattr(d, self.constraint_design)
+        d_rho = getattr(d, f"d_{self.constraint_design}")
+        weights = self.simp_weights(rho, p)
         if not sensitivities:
             comp, _ = self.fe.analyse(weights, sensitivities=False)
             return np.array([comp[0, 0], comp[0, 1], comp[1, 1]]), None, comp
         c, dc_dw = self.fe.translational(weights)
-        dw = p * (1.0 - self.rho_min) * np.clip(d.eroded, 1e-12, 1.0) ** (p - 1.0)
-        dc_drt = dc_dw * (dw * d.d_eroded)
+        dw = p * (1.0 - self.rho_min) * np.clip(rho, 1e-12, 1.0) ** (p - 1.0)
+        dc_drt = dc_dw * (dw * d_rho)
         return c, (self.filter_active_t @ dc_drt.T).T, None
 
     def inertia(self, rho_bar):

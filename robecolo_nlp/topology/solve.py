@@ -169,7 +169,7 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             break
         critical += new
     c_fin, _, comp = model.compliance(x, p_last, b_last, sensitivities=False)
-    verification = {"design": "eroded", "grid": list(t.verify_grid),
+    verification = {"design": model.constraint_design, "grid": list(t.verify_grid),
                     "grid_points": int(grid.n), "u_max_m": robot.u_max,
                     **target.verify(robot, grid, c_fin, critical),
                     "nlp_margin_rel": t.constraint_margin}
@@ -269,7 +269,8 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
                           "min_member_m": ls.min_member_m, "min_hole_m": ls.min_hole_m,
                           "zz1R_eroded_kgm2": model.inertia(designs.eroded) + const,
                           "zz1R_dilated_kgm2": model.inertia(designs.dilated) + const,
-                          "objective_design": "dilated", "constraint_design": "eroded"},
+                          "objective_design": "dilated",
+                          "constraint_design": model.constraint_design},
                "grayness_pct": grayness(blueprint)},
         rho=model.embed(x), rho_physical=blueprint,
         warm_start={"x": x, "beta": beta, "lam_x": None if lam is None else lam["lam_x0"],

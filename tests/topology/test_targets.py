@@ -161,3 +161,34 @@ def test_checker_refuses_the_optimisers_seed():
         run_montecarlo(robot, 1000, seed=5)
     out = run_montecarlo(robot, 20_000, seed=6)
     assert out["target"]["p_fail"] == 1e-2 and "paper_table8" in out
+
+
+@pytest.mark.parametrize("design", ["eroded", "blueprint"])
+def test_probability_row_through_the_nlp_against_finite_differences(spec, design):
+    """dg/dx of the probability row: quantile -> c -> FE -> SIMP -> projection -> filter."""
+    from robecolo_nlp.topology.design import LinkDesignModel, with_element_size
+    from robecolo_nlp.topology.nlp import TopologyNLP
+
+    s = with_element_size(spec, 0.004)
+    s = replace(s, topology=replace(s.topology, linear_solver="superlu", rho_min=1e-3,
+                                    constraint_design=design))
+    s, target = _probability(s, 0.05, samples_per_failure=200)
+    model = LinkDesignModel(s, PAPER.l1)
+    robot = RobotData.from_spec(s, PAPER)
+    grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
+    rng = np.random.default_rng(8)
+    x = rng.uniform(0.4, 0.9, model.n_design)
+    critical = [(0, 0), (440, 1), (225, 0), (20, 1)]
+    target.prepare(robot, grid, model.compliance(x, 3.0, 8.0, sensitivities=False)[0], critical)
+    nlp = TopologyNLP(model, robot, grid, critical, target, 3.0, 8.0, 0.0, 1.0, 1.0, 0.0)
+    g, dg = nlp.constraints(x)
+    assert dg.shape == (1, model.n_design)
+    for i in np.argsort(-np.abs(dg[0]))[:4]:   # the elements that matter most
+        errors = []
+        for h in (1e-3, 3e-4):
+            xp, xm = x.copy(), x.copy()
+            xp[i] += h
+            xm[i] -= h
+            fd = (nlp.constraints(xp)[0][0] - nlp.constraints(xm)[0][0]) / (2 * h)
+            errors.append(abs(fd - dg[0, i]) / abs(dg[0, i]))
+        assert min(errors) < 2e-3, errors
