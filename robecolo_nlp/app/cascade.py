@@ -248,12 +248,24 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
             worst = mc.pop("_worst")
             validate.check_montecarlo_finite(mc, worst, f"topology_{tag}.json")
             mc["design"] = f"topology_{tag}.json"
+            if robot.p_fail is not None and robot.source == "part":
+                # the design the constraint holds for, checked on the same robots
+                with np.errstate(all="ignore"):
+                    own = run_montecarlo(RobotDescription.from_result(r, use_part=False), n_r,
+                                         seed=MC_SEED, grid=MC_GRID)
+                own.pop("_worst")
+                mc["constraint_design_check"] = {
+                    key: own[key] for key in ("link_compliance_of", "unacceptable", "fraction",
+                                              "ci95", "target")}
+                log(f"    {text}: the {r.verification['design']} design (the constraints'): "
+                    f"{own['unacceptable']} / {n_r} ({own['fraction'] / robot.p_fail:.2f} "
+                    f"p_fail, 95 % upper bound {own['ci95'][1] / robot.p_fail:.2f} p_fail)")
             write_json(out / f"montecarlo_{tag}.json", mc)
             mc_histogram(worst, robot.u_max, out / f"montecarlo_{tag}.png", title=text,
                          p_fail=robot.p_fail)
             mc_data.append(mc)
             taylor = mc.get("taylor_vs_mc")
-            log(f"    {text}: {mc['unacceptable']} / {n_r} unacceptable "
+            log(f"    {text}: {mc['unacceptable']} / {n_r} unacceptable ({robot.source}) "
                 f"({100 * mc['fraction']:.3f} %)" + (
                     f"; Taylor std error {100 * taylor['std_rel_err']:.1f} %" if taylor else ""))
         return mc_data
