@@ -169,11 +169,12 @@ def figure(rows, path):
         return (fraction, wilson_interval(int(round(fraction * n)), n), z)
 
     k_points = {}
-    for r in rows:
+    n = max(r["samples"] for r in rows)
+    for r in rows:   # each k once, with the largest check it had
+        if r["samples"] != n:
+            continue
         for t in r["k_route"]["tried"]:
-            if t["fraction"] > 0:
-                k_points[(t["k"], r["samples"])] = point(t["fraction"], r["samples"],
-                                                         t["zz1R_kgm2"])
+            k_points[t["k"]] = point(t["fraction"], n, t["zz1R_kgm2"]) + (f"k={t['k']:.3g}",)
     zz1r_versus_probability({
         "probability route (p_fail = 3.2e-3 ... 2e-4)":
             [point(r["eroded"]["fraction"], r["samples"], r["zz1R_kgm2"]) for r in rows],

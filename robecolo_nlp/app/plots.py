@@ -143,23 +143,33 @@ def mc_histogram(worst, u_max, path, title="", p_fail=None):
 
 
 def zz1r_versus_probability(routes, path):
-    """zz1R against the checked failure fraction, one line per route.
+    """zz1R against the checked failure fraction, one series per route.
 
-    ``routes``: {name: [(fraction, (lo, hi), zz1R), ...]} (Wilson 95 % intervals).
+    ``routes``: {name: [(fraction, (lo, hi), zz1R[, label]), ...]} (Wilson 95 % intervals).
+    A design with no failure seen is drawn at its upper bound with a "<" marker.
     """
-    fig, ax = plt.subplots(figsize=(5.6, 3.6))
-    for (name, points), marker in zip(routes.items(), "os^v"):
-        points = sorted(points)
-        f = np.array([p[0] for p in points])
-        lo = np.array([p[1][0] for p in points])
-        hi = np.array([p[1][1] for p in points])
-        z = np.array([p[2] for p in points])
-        ax.errorbar(f, z, xerr=[f - lo, hi - f], fmt=marker + "-", capsize=2, label=name)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for (name, points), marker, colour in zip(routes.items(), "os^v", plt.cm.tab10.colors):
+        seen = sorted(p for p in points if p[0] > 0)
+        if seen:
+            f = np.array([p[0] for p in seen])
+            lo = np.array([p[1][0] for p in seen])
+            hi = np.array([p[1][1] for p in seen])
+            ax.errorbar(f, [p[2] for p in seen], xerr=[f - lo, hi - f], fmt=marker, capsize=2,
+                        color=colour, label=name)
+        zero = [p for p in points if p[0] <= 0]
+        if zero:
+            ax.plot([p[1][1] for p in zero], [p[2] for p in zero], "<", color=colour,
+                    label=f"{name}: no failure seen (at the 95 % upper bound)")
+        for p in points:
+            if len(p) > 3:
+                ax.annotate(p[3], (max(p[0], p[1][1] if p[0] <= 0 else p[0]), p[2]),
+                            fontsize=6, xytext=(3, 2), textcoords="offset points")
     ax.set_xscale("log")
     ax.set_xlabel("failure fraction checked by Monte Carlo (95 % interval)")
     ax.set_ylabel("zz1R [kg m^2]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     save_figure(fig, path)
     plt.close(fig)
     return path
