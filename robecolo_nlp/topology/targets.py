@@ -275,12 +275,21 @@ class ProbabilityTarget:
                                          u_min=robot.u_max * (1 - band))
 
     def violators(self, robot, grid, c, critical, per_round):
-        if self.verify(robot, grid, c, critical)["satisfied"]:
-            return []
+        """Called when ``verify`` failed at c: where the robots above u_max are worst."""
         return self._tail_configurations(robot, grid, c, critical, per_round,
                                          u_min=robot.u_max * (1 - 1e-12))
 
     def verify(self, robot, grid, c, critical=None, max_passes=4):
+        key = (np.asarray(c, float).tobytes(), tuple(critical or ()))
+        if self.__dict__.get("_verified_key") != key:
+            t0 = time.perf_counter()
+            self._verified = self._verify(robot, grid, c, critical, max_passes)
+            self._verified_key = key
+            self.stats["verify_s"] = self.stats.get("verify_s", 0.0) + time.perf_counter() - t0
+            self.stats["verifications"] = self.stats.get("verifications", 0) + 1
+        return dict(self._verified)
+
+    def _verify(self, robot, grid, c, critical=None, max_passes=4):
         """On the whole sample: screened on q*, the kept robots on the whole grid.
 
         The screening set grows by the configurations where the near-tail kept robots are
