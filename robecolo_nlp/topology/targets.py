@@ -26,6 +26,9 @@ from scipy.special import ndtr
 from ..model.moduli import ModuliLaw
 from .nlp import worst_configurations
 
+#: relative change of c (max-norm) after which a stage screens the sample again
+RESCREEN_CHANGE = 0.02
+
 
 class KTarget:
     kind = "k"
@@ -208,9 +211,15 @@ class ProbabilityTarget:
         """Screen the sample at the stage's start design (``compliance``: c, or a callable
         giving it)."""
         t0 = time.perf_counter()
-        c = compliance() if callable(compliance) else compliance
-        keep, self._below, _ = self._screen(robot, grid, c, critical)
-        self._active = self.moduli[:, keep]
+        c = np.asarray(compliance() if callable(compliance) else compliance, float)
+        last = self.__dict__.get("_screened_at")
+        # the ranking of robots moves only with q* and with c: screen again when either does
+        if last is None or last[1] != tuple(critical) or \
+                np.max(np.abs(c - last[0]) / np.abs(last[0]).max()) > RESCREEN_CHANGE:
+            keep, self._below, _ = self._screen(robot, grid, c, critical)
+            self._active = self.moduli[:, keep]
+            self._screened_at = (c, tuple(critical))
+            self.stats["screenings"] = self.stats.get("screenings", 0) + 1
         self.stats["prepare_s"] += time.perf_counter() - t0
         self.stats["prepares"] += 1
 
