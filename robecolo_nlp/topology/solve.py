@@ -1,9 +1,11 @@
-"""Solving problem 2 for one k: SIMP continuation, exchange on q*, verification, result.
+"""Solving problem 2 for one reliability target: SIMP continuation, exchange on q*,
+verification, result.
 
 Flow: spec + lengths -> ``LinkDesignModel`` (FE, filter, inertia) and
-``RobotData`` (loads, moments) -> workspace grid -> ``TopologyNLP`` at the
-current q* -> the solver driver named by the solver file -> the whole grid
-checked; violators join q* (exchange) until it passes -> ``TopologyResult``.
+``RobotData`` (loads, moments) -> workspace grid -> the target (``targets``: k
+or a failure probability) -> ``TopologyNLP`` at the current q* -> the solver
+driver named by the solver file -> the whole grid checked by the target;
+violators join q* (exchange) until it passes -> ``TopologyResult``.
 """
 from __future__ import annotations
 
@@ -279,7 +281,8 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
 
 
 def solve_k_values(spec, lengths, k_values, solver_config, log=print, model=None):
-    """k sweep on one link model, each k warm-started from the previous design."""
+    """A sweep of targets (k values, or ``targets`` objects) on one link model, each
+    warm-started from the previous design."""
     model = model or LinkDesignModel(spec, lengths.l1)
     log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables), "
         f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
