@@ -361,6 +361,7 @@ class TopologySpec:
     hessian: str = "diagonal"
     warm_start_multipliers: bool = False
     warm_start_beta: float = 8.0
+    monotone_k: bool = True
     initial_density: float = 0.5
     k_values: tuple = (2.0, 3.0, 4.0, 5.0)
     verify_grid: tuple = (41, 11)
@@ -568,6 +569,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         hessian=t.choice("hessian", ("diagonal", "lbfgs"), d.hessian),
         warm_start_multipliers=t.boolean("warm_start_multipliers", d.warm_start_multipliers),
         warm_start_beta=t.number("warm_start_beta", d.warm_start_beta, low=0.0),
+        monotone_k=t.boolean("monotone_k", d.monotone_k),
         initial_density=t.number("initial_density", d.initial_density, low=0.0, low_open=True,
                                  high=1.0),
         k_values=k_values,

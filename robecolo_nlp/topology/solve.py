@@ -272,13 +272,11 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
 
 
 def solve_k_values(spec, lengths, k_values, solver_config, log=print, model=None):
-    """k sweep on one link model, each k warm-started from the previous design."""
+    """k sweep on one link model (``sweep.solve_k_sweep``: warm-started, zz1R monotone in k)."""
+    from .sweep import solve_k_sweep
+
     model = model or LinkDesignModel(spec, lengths.l1)
     log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables), "
         f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
-    results, warm = [], None
-    for k in k_values:
-        res = solve_topology(spec, lengths, k, solver_config, model=model, log=log, warm=warm)
-        warm = res.warm_start
-        results.append(res)
-    return model, results
+    return model, solve_k_sweep(spec, lengths, k_values, solver_config, model, log=log,
+                                solve=solve_topology)

@@ -1,0 +1,104 @@
+"""A k sweep on one link model whose zz1R does not decrease with k.
+
+The forward pass solves the k values in the given order, each warm-started
+from the previous k's design (``solve_topology(..., warm=...)``).  The
+designs are local optima: a higher k can come out lighter than a lower one.
+A design verified for a higher k is feasible for every lower k (u_d = E|u| +
+k sigma|u| grows with k), so the monotone pass walks the k values from the
+second highest down and, where a lower k is heavier than the next higher k's
+kept design, solves that lower k again, warm-started from the higher k's
+design; the lighter of the two results, both solved and verified for the
+lower k, is kept.  No design is ever relabelled: every result in the list is
+``solve_topology``'s own for its k (verification, part and history included).
+
+The re-solve starts from the higher k's *final* design at its final beta and
+reruns only the final stage: that design is feasible for the lower k, and MMA
+from a feasible start accepts only feasible points of lower objective.
+Measured (1 mm, optimised lengths, beta up to 32, before ``restore.py``):
+restarting instead from the higher k's design at ``warm_start_beta`` and
+rerunning beta 8, 16, 32 gave k = 4 a design 6 % heavier (zz1R 0.06537
+against 0.06143) with the limit far from active (max g = -0.997).
+"""
+from __future__ import annotations
+
+import time
+
+from ..errors import SolveError
+
+
+def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=print, solve=None,
+                  monotone=None):
+    """Results for ``k_values`` (same order), zz1R non-decreasing in k where it could be made so.
+
+    ``solve`` is ``solve_topology`` (replaceable for tests); ``monotone``
+    defaults to ``topology.monotone_k``.  Each result carries a ``sweep``
+    section (``extra["sweep"]``): which pass produced it, what it replaced or
+    which re-solve was tried and not kept.
+    """
+    if solve is None:
+        from .solve import solve_topology as solve
+    t = spec.topology
+    monotone = t.monotone_k if monotone is None else monotone
+    results, warm = [], None
+    for k in k_values:
+        res = solve(spec, lengths, k, solver_config, model=model, log=log, warm=warm)
+        warm = res.warm_start
+        res.extra["sweep"] = {"pass": "forward", "warm_from_k": None if not results
+                              else float(results[-1].k)}
+        results.append(res)
+    if not monotone or len(results) < 2:
+        return results
+    order = sorted(range(len(results)), key=lambda i: results[i].k)
+    for pos in range(len(order) - 2, -1, -1):
+        i, j = order[pos], order[pos + 1]
+        low, high = results[i], results[j]
+        if low.zz1R_kgm2 <= high.zz1R_kgm2:
+            continue
+        log(f"  monotone pass: k = {low.k:g} (zz1R {low.zz1R_kgm2:.5f}) is heavier than "
+            f"k = {high.k:g} ({high.zz1R_kgm2:.5f}); k = {low.k:g} again from the "
+            f"k = {high.k:g} final design")
+        t0 = time.perf_counter()
+        try:
+            cand = solve(spec, lengths, low.k, solver_config, model=model, log=log,
+                         warm=final_design(high, model))
+        except SolveError as err:
+            log(f"  monotone pass: k = {low.k:g} re-solve failed ({err}); the forward "
+                f"result stays")
+            low.extra["sweep"]["resolve"] = {"warm_from_k": float(high.k), "failed": str(err)}
+            continue
+        wall = time.perf_counter() - t0
+        record = {"warm_from_k": float(high.k), "wall_s": wall,
+                  "zz1R_kgm2": cand.zz1R_kgm2, "grayness_pct": cand.extra.get("grayness_pct"),
+                  "usable": _usable(cand)}
+        if _usable(cand) and cand.zz1R_kgm2 < low.zz1R_kgm2:
+            cand.extra["sweep"] = {"pass": "monotone", "warm_from_k": float(high.k),
+                                   "wall_s": wall,
+                                   "replaced": {"zz1R_kgm2": low.zz1R_kgm2,
+                                                "grayness_pct": low.extra.get("grayness_pct"),
+                                                "iterations": low.solver.get("iterations"),
+                                                "wall_s": low.solver.get("wall_s")}}
+            results[i] = cand
+            kept = "the re-solve"
+        else:
+            low.extra["sweep"]["resolve"] = record
+            kept = "the forward result"
+        log(f"  monotone pass: k = {low.k:g} re-solved: zz1R {cand.zz1R_kgm2:.5f} "
+            f"(forward {low.zz1R_kgm2:.5f}); kept {kept}"
+            + ("" if results[i].zz1R_kgm2 <= high.zz1R_kgm2 else
+               f"; still heavier than k = {high.k:g}"))
+    return results
+
+
+def _usable(res):
+    """Verified on the grid and its part satisfied."""
+    return bool(res.verification.get("satisfied", False)
+                and res.extra.get("part", {}).get("satisfied", True))
+
+
+def final_design(res, model):
+    """A warm start from ``res``'s final design at its final beta, with its critical
+    configurations (``solve_topology`` then reruns the final stage only)."""
+    warm = dict(res.warm_start)
+    warm["x"] = res.rho[model.active]
+    warm["beta"] = res.simp["beta_final"]
+    return warm

@@ -1,0 +1,113 @@
+"""The k sweep's monotone pass (``topology.sweep.solve_k_sweep``) on stubbed solves:
+a lighter higher-k design triggers a re-solve of the lower k from it, the lighter
+verified result is kept, and every kept result is the solve's own for its k."""
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from robecolo_nlp.errors import SolveError
+from robecolo_nlp.topology.sweep import solve_k_sweep
+
+ACTIVE = np.array([1, 2, 4])   # design-variable elements of the stub model
+MODEL = SimpleNamespace(active=ACTIVE)
+
+
+class StubSolve:
+    """solve_topology's stand-in: zz1R per (k, start) from a table; records every call.
+
+    ``forward[k]``: zz1R of the forward solve of k; ``resolve[(k, k_from)]``: zz1R of
+    the re-solve of k started from k_from's final design (None: raise SolveError;
+    a (zz, satisfied) pair: a result with that verification)."""
+
+    def __init__(self, forward, resolve=None):
+        self.forward, self.resolve, self.calls = forward, resolve or {}, []
+
+    def __call__(self, spec, lengths, k, cfg, model=None, log=None, warm=None):
+        origin = None if warm is None else warm.get("from_k")
+        if warm is not None and warm["beta"] == 64.0:   # started from a final design
+            origin = float(warm["x"][0])                 # the stub's x carries its k
+        self.calls.append((k, origin, None if warm is None else warm["beta"]))
+        if warm is not None and warm["beta"] == 64.0:
+            value = self.resolve[(k, origin)]
+        else:
+            value = self.forward[k]
+        if value is None:
+            raise SolveError(f"stub: k = {k} failed")
+        zz, ok = value if isinstance(value, tuple) else (value, True)
+        rho = np.zeros(6)
+        rho[ACTIVE] = k                                  # the final design "is" k's
+        return SimpleNamespace(
+            k=k, zz1R_kgm2=zz, verification={"satisfied": ok},
+            extra={"part": {"satisfied": True}, "grayness_pct": 0.5},
+            solver={"iterations": 10, "wall_s": 1.0}, simp={"beta_final": 64.0}, rho=rho,
+            warm_start={"x": np.full(ACTIVE.size, -1.0), "beta": 8.0, "from_k": k,
+                        "lam_x": None, "lam_g": None, "critical": []})
+
+
+@pytest.fixture(scope="module")
+def topo_spec(spec):
+    return replace(spec, topology=replace(spec.topology, monotone_k=True))
+
+
+def sweep(spec, stub, ks=(2.0, 3.0, 4.0, 5.0), **kw):
+    return solve_k_sweep(spec, None, list(ks), None, MODEL, log=lambda *a: None, solve=stub,
+                         **kw)
+
+
+def test_a_lighter_higher_k_triggers_resolves_and_the_list_becomes_non_decreasing(topo_spec):
+    # the measured pattern at 1 mm: k = 5 came out lighter than k = 2, 3, 4
+    stub = StubSolve({2.0: 0.06131, 3.0: 0.06134, 4.0: 0.06141, 5.0: 0.06105},
+                     {(4.0, 5.0): 0.06100, (3.0, 4.0): 0.06097, (2.0, 3.0): 0.06092})
+    res = sweep(topo_spec, stub)
+    zz = [r.zz1R_kgm2 for r in res]
+    assert zz == [0.06092, 0.06097, 0.06100, 0.06105]
+    assert all(a <= b for a, b in zip(zz, zz[1:]))
+    assert [r.k for r in res] == [2.0, 3.0, 4.0, 5.0]
+    # forward pass warm-starts from the previous k at the warm-start beta; then each lower k
+    # once, from the next higher k's kept (final) design, high to low
+    assert stub.calls[:4] == [(2.0, None, None), (3.0, 2.0, 8.0), (4.0, 3.0, 8.0),
+                              (5.0, 4.0, 8.0)]
+    assert stub.calls[4:] == [(4.0, 5.0, 64.0), (3.0, 4.0, 64.0), (2.0, 3.0, 64.0)]
+    # each kept result is the re-solve's own, with a record of what it replaced
+    assert res[0].rho[ACTIVE][0] == 2.0
+    assert res[0].extra["sweep"]["pass"] == "monotone"
+    assert res[0].extra["sweep"]["warm_from_k"] == 3.0
+    assert res[0].extra["sweep"]["replaced"]["zz1R_kgm2"] == 0.06131
+    assert res[3].extra["sweep"]["pass"] == "forward"
+
+
+def test_no_resolve_when_already_non_decreasing(topo_spec):
+    stub = StubSolve({2.0: 0.0610, 3.0: 0.0611, 4.0: 0.0611, 5.0: 0.0612})
+    res = sweep(topo_spec, stub)
+    assert len(stub.calls) == 4
+    assert all(r.extra["sweep"]["pass"] == "forward" for r in res)
+
+
+def test_a_heavier_or_unverified_or_failed_resolve_keeps_the_forward_result(topo_spec):
+    stub = StubSolve({2.0: 0.0612, 3.0: 0.0614, 4.0: 0.0613, 5.0: 0.0615},
+                     {(3.0, 4.0): 0.0616})                      # heavier: not kept
+    res = sweep(topo_spec, stub)
+    assert res[1].zz1R_kgm2 == 0.0614 and res[1].extra["sweep"]["pass"] == "forward"
+    assert res[1].extra["sweep"]["resolve"]["zz1R_kgm2"] == 0.0616
+    stub = StubSolve({2.0: 0.0612, 3.0: 0.0614, 4.0: 0.0613, 5.0: 0.0615},
+                     {(3.0, 4.0): (0.0610, False)})             # lighter but not verified
+    res = sweep(topo_spec, stub)
+    assert res[1].zz1R_kgm2 == 0.0614
+    stub = StubSolve({2.0: 0.0612, 3.0: 0.0614, 4.0: 0.0613, 5.0: 0.0615},
+                     {(3.0, 4.0): None})                        # the re-solve fails
+    res = sweep(topo_spec, stub)
+    assert res[1].zz1R_kgm2 == 0.0614 and "failed" in res[1].extra["sweep"]["resolve"]
+    # k = 2 is then compared with the k = 3 result that was kept (lighter: no re-solve)
+    assert len(stub.calls) == 5 and res[0].zz1R_kgm2 == 0.0612
+
+
+def test_k_values_in_any_order_and_the_switch(topo_spec):
+    stub = StubSolve({5.0: 0.0610, 2.0: 0.0613}, {(2.0, 5.0): 0.0609})
+    res = sweep(topo_spec, stub, ks=(5.0, 2.0))
+    assert [r.k for r in res] == [5.0, 2.0]
+    assert res[1].zz1R_kgm2 == 0.0609
+    stub = StubSolve({2.0: 0.0613, 5.0: 0.0610})
+    res = sweep(topo_spec, stub, ks=(2.0, 5.0), monotone=False)
+    assert [r.zz1R_kgm2 for r in res] == [0.0613, 0.0610] and len(stub.calls) == 2
