@@ -357,11 +357,12 @@ class TopologySpec:
     min_member_m: float = 0.006
     min_hole_m: float = 0.006
     robust_eta_offset: float = 0.25
-    beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
+    beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 45.0, 64.0, 90.0)
     hessian: str = "diagonal"
     warm_start_multipliers: bool = False
     warm_start_beta: float = 8.0
     monotone_k: bool = True
+    feasible_start_beta: float = 45.0
     initial_density: float = 0.5
     k_values: tuple = (2.0, 3.0, 4.0, 5.0)
     verify_grid: tuple = (41, 11)
@@ -570,6 +571,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         warm_start_multipliers=t.boolean("warm_start_multipliers", d.warm_start_multipliers),
         warm_start_beta=t.number("warm_start_beta", d.warm_start_beta, low=0.0),
         monotone_k=t.boolean("monotone_k", d.monotone_k),
+        feasible_start_beta=t.number("feasible_start_beta", d.feasible_start_beta, low=0.0),
         initial_density=t.number("initial_density", d.initial_density, low=0.0, low_open=True,
                                  high=1.0),
         k_values=k_values,

@@ -17,6 +17,7 @@ from ..solvers.drivers import StopRule, make_driver
 from .design import LinkDesignModel
 from .nlp import Profile, TopologyNLP, worst_configurations
 from .part import analyse_part
+from .restore import feasible_start
 from .result import TopologyResult
 from .robot import Lengths, RobotData, WorkspaceGrid
 
@@ -99,6 +100,8 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             # stage is solved until the stopping rule or the iteration limit
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
+            # MMA from an infeasible start can wreck the design (restore.py): lift it first
+            x, lift = feasible_start(nlp, x, g_scale) if beta >= t.feasible_start_beta else (x, None)
             out = driver.solve(nlp.as_problem(t.hessian), x, max_iter=cap,
                                stop_rule=stop_rule, warm=start,
                                defaults=WARM_START if start else None)
@@ -131,11 +134,12 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
                             "wall_s": stage_wall,
                             "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
                             "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
-                            "n_critical": len(critical), "fe_solves": nlp.evaluations})
+                            "n_critical": len(critical), "fe_solves": nlp.evaluations,
+                            "start_lift": lift})
             log(f"    k={k:g} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
                 f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
                 f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "
-                f"{len(critical)} in q*")
+                f"{len(critical)} in q*" + (f", start lifted by t = {lift:.3g}" if lift else ""))
             if not ok and gmax > 1e-2 and last:
                 raise SolveError(f"topology k={k}: design not satisfied: {solver_config.plugin} "
                                  f"stopped with {status} at an infeasible design "

@@ -41,13 +41,31 @@ def test_max_iter_in_the_file_limits_every_lengths_solve(spec, params, three):
 
 def test_max_iter_in_the_file_limits_every_topology_stage(topology_coarse, paper_lengths, three):
     s, model, solved = topology_coarse
-    # three iterations from a cold start end infeasible: reported, with the history
-    with pytest.raises(SolveError, match="Maximum_Iterations_Exceeded") as exc:
-        solve_topology(s, paper_lengths, 3.0, three, model=model, log=lambda *a: None)
-    history = exc.value.stats["history"]
+    # three iterations from a cold start end infeasible up to beta = 32; the stages from
+    # topology.feasible_start_beta start lifted to a feasible design, so the solve returns a
+    # result that is reported as not converged, with the history
+    res = solve_topology(s, paper_lengths, 3.0, three, model=model, log=lambda *a: None)
+    history = res.history
+    assert res.solver["status"] == "Maximum_Iterations_Exceeded"
+    assert not res.solver["converged"] and not res.solver["success"]
+    assert any(h["max_g"] > 1e-2 for h in history if h["beta"] < s.topology.feasible_start_beta)
     # every IPOPT call (a stage that ends infeasible is continued by a second call)
     assert history and all(n <= 3 for h in history for n in h["solver_calls"])
     assert s.topology.max_iter_per_stage != 3
+    assert res.solver["options_sent"]["ipopt"]["max_iter"] == 3
+
+
+def test_an_infeasible_end_of_the_last_stage_is_a_failure(topology_coarse, paper_lengths,
+                                                          three):
+    """Without the feasible start, three iterations end infeasible: reported, with the history."""
+    from dataclasses import replace
+
+    s, model, _ = topology_coarse
+    s = replace(s, topology=replace(s.topology, feasible_start_beta=1e9))
+    with pytest.raises(SolveError, match="Maximum_Iterations_Exceeded") as exc:
+        solve_topology(s, paper_lengths, 3.0, three, model=model, log=lambda *a: None)
+    history = exc.value.stats["history"]
+    assert history and all(n <= 3 for h in history for n in h["solver_calls"])
     assert exc.value.stats["options_sent"]["ipopt"]["max_iter"] == 3
 
 

@@ -11,10 +11,10 @@ from robecolo_nlp.topology.result import TopologyResult
 from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
 from robecolo_nlp.topology.solve import solve_topology
 
-# produced by this code at 4 mm (robust formulation, 9.4 mm features, beta up to 32,
-# NLopt MMA, CHOLMOD); the
-# optimum is flat, so the tolerances are those of the stopping rule
-REGRESSION = {2.0: 0.008112, 3.0: 0.008268, 5.0: 0.009189}
+# produced by this code at 4 mm (robust formulation, 9.4 mm features, beta up to 90 with
+# feasible starts from beta 45, NLopt MMA, CHOLMOD; beta up to 32 gave 0.008112, 0.008268,
+# 0.009189); the optimum is flat, so the tolerances are those of the stopping rule
+REGRESSION = {2.0: 0.008202, 3.0: 0.008255, 5.0: 0.008362}
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,7 @@
 """The k sweep's monotone pass (``topology.sweep.solve_k_sweep``) on stubbed solves:
 a lighter higher-k design triggers a re-solve of the lower k from it, the lighter
-verified result is kept, and every kept result is the solve's own for its k."""
+verified result is kept, and every kept result is the solve's own for its k; and the
+feasible start of a stage (``topology.restore.feasible_start``) on a linear constraint."""
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -111,3 +112,32 @@ def test_k_values_in_any_order_and_the_switch(topo_spec):
     stub = StubSolve({2.0: 0.0613, 5.0: 0.0610})
     res = sweep(topo_spec, stub, ks=(2.0, 5.0), monotone=False)
     assert [r.zz1R_kgm2 for r in res] == [0.0613, 0.0610] and len(stub.calls) == 2
+
+
+class LinearNLP:
+    """g(x) = g_scale * (need - mean(x)): feasible once the mean density reaches ``need``."""
+
+    def __init__(self, need, g_scale=10.0):
+        self.need, self.g_scale, self.evaluations = need, g_scale, 0
+
+    def constraints(self, x):
+        self.evaluations += 1
+        return np.array([self.g_scale * (self.need - float(np.mean(x)))]), None
+
+
+def test_feasible_start_lifts_only_an_infeasible_start_and_just_enough():
+    from robecolo_nlp.topology.restore import feasible_start
+
+    x = np.array([0.0, 0.2, 1.0, 0.6])            # mean 0.45
+    same, t = feasible_start(LinearNLP(0.4), x, 10.0)
+    assert t == 0.0 and same is x
+    lifted, t = feasible_start(LinearNLP(0.5), x, 10.0)
+    assert 0.0 < t < 0.25
+    assert np.mean(lifted) >= 0.5 - 1e-12          # feasible
+    assert np.all(lifted >= x) and np.all(lifted <= 1.0) and lifted[2] == 1.0
+    # the smallest feasible lift is t* = 0.05 / 0.55; doubling brackets it in [hi / 2, hi]
+    # with hi <= 2 t*, and three bisections leave at most t* / 8 above it
+    t_star = 0.05 / 0.55
+    assert t_star <= t <= t_star * (1 + 1 / 8) + 1e-12
+    unchanged, t = feasible_start(LinearNLP(1.5), x, 10.0)   # not even the full design
+    assert t is None and unchanged is x
