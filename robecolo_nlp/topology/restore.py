@@ -1,4 +1,4 @@
-"""A feasible start for a continuation stage (stages with beta >= ``topology.feasible_start_beta``).
+"""A feasible start for the stages with beta >= ``topology.feasible_start_beta``.
 
 A design solved at one projection sharpness beta can be far from feasible at
 the next: its eroded design loses the members whose filtered density sits

@@ -101,7 +101,8 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
             # MMA from an infeasible start can wreck the design (restore.py): lift it first
-            x, lift = feasible_start(nlp, x, g_scale) if beta >= t.feasible_start_beta else (x, None)
+            x, lift = feasible_start(nlp, x, g_scale) if beta >= t.feasible_start_beta \
+                else (x, None)
             out = driver.solve(nlp.as_problem(t.hessian), x, max_iter=cap,
                                stop_rule=stop_rule, warm=start,
                                defaults=WARM_START if start else None)
