@@ -19,6 +19,7 @@ from ..solvers.drivers import StopRule, make_driver
 from .design import LinkDesignModel
 from .nlp import Profile, TopologyNLP
 from .part import analyse_part
+from .restore import feasible_start
 from .result import TopologyResult
 from .robot import Lengths, RobotData, WorkspaceGrid
 from .targets import KTarget
@@ -111,6 +112,9 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             # stage is solved until the stopping rule or the iteration limit
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
+            # MMA from an infeasible start can wreck the design (restore.py): lift it first
+            x, lift = feasible_start(nlp, x, g_scale) if beta >= t.feasible_start_beta \
+                else (x, None)
             out = driver.solve(nlp.as_problem(t.hessian), x, max_iter=cap,
                                stop_rule=stop_rule, warm=start,
                                defaults=WARM_START if start else None)
@@ -143,11 +147,12 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
                             "wall_s": stage_wall,
                             "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
                             "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
-                            "n_critical": len(critical), "fe_solves": nlp.evaluations})
+                            "n_critical": len(critical), "fe_solves": nlp.evaluations,
+                            "start_lift": lift})
             log(f"    {label} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
                 f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
                 f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "
-                f"{len(critical)} in q*")
+                f"{len(critical)} in q*" + (f", start lifted by t = {lift:.3g}" if lift else ""))
             if not ok and gmax > 1e-2 and last:
                 raise SolveError(f"topology {label}: design not satisfied: {solver_config.plugin} "
                                  f"stopped with {status} at an infeasible design "
@@ -281,14 +286,13 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
 
 
 def solve_k_values(spec, lengths, k_values, solver_config, log=print, model=None):
-    """A sweep of targets (k values, or ``targets`` objects) on one link model, each
-    warm-started from the previous design."""
+    """A sweep of targets (k values, or ``targets`` objects) on one link model
+    (``sweep.solve_k_sweep``: each warm-started from the previous design; zz1R
+    non-decreasing in the strictness of the target)."""
+    from .sweep import solve_k_sweep
+
     model = model or LinkDesignModel(spec, lengths.l1)
     log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables), "
         f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
-    results, warm = [], None
-    for k in k_values:
-        res = solve_topology(spec, lengths, k, solver_config, model=model, log=log, warm=warm)
-        warm = res.warm_start
-        results.append(res)
-    return model, results
+    return model, solve_k_sweep(spec, lengths, k_values, solver_config, model, log=log,
+                                solve=solve_topology)
