@@ -9,7 +9,7 @@ part as cut.  Then, per level, the k whose design the same checker finds
 failing as often (k by bisection on log(fraction), each k warm-started from the
 nearest solved k), and the zz1R of both.  ``BENCH_P`` selects the levels,
 ``BENCH_H`` the mesh size, ``BENCH_SOLVER`` the solver file, ``BENCH_DESIGN`` the
-design the constraints hold for (``topology.constraint_design``: eroded | blueprint);
+design the constraints hold for (``BENCH_K_ROUTE=0``: the probability route only) (``topology.constraint_design``: eroded | blueprint);
 the table is also written to ``BENCH_OUT`` (JSON, and a PNG of zz1R against the
 checked fraction) when set.
 """
@@ -79,6 +79,15 @@ def main():
         print(f"p = {p:g}: {wall:.1f} s, {res.solver['iterations']} it, zz1R {res.zz1R_kgm2:.5f}; "
               f"eroded {bad_d}/{n} = {f_d / p:.2f} p (upper {ci_d[1] / p:.2f} p); part "
               f"{bad_p}/{n} = {f_p / p:.3f} p", flush=True)
+
+    if os.environ.get("BENCH_K_ROUTE", "1") == "0":   # the probability route only
+        for r in rows:
+            print(f"| {r['p_fail']:g} | eroded {r['eroded']['fraction'] / r['p_fail']:.2f} "
+                  f"(upper {r['eroded']['ci95'][1] / r['p_fail']:.2f}) | part "
+                  f"{r['part']['fraction'] / r['p_fail']:.2f} (upper "
+                  f"{r['part']['ci95'][1] / r['p_fail']:.2f}) | {r['zz1R_kgm2']:.5f} | "
+                  f"part zz1R {r['part_zz1R_kgm2']:.5f} | {r['wall_s']:.1f} s |")
+        return
 
     # the k route: k designs, warm-started from the nearest solved k
     solved = {}
