@@ -360,7 +360,7 @@ class TopologySpec:
     beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 45.0, 64.0, 90.0)
     hessian: str = "diagonal"
     warm_start_multipliers: bool = False
-    warm_start_beta: float = 8.0
+    warm_start_beta: float = 32.0
     monotone_k: bool = True
     feasible_start_beta: float = 45.0
     initial_density: float = 0.5

@@ -15,9 +15,9 @@ The re-solve starts from the higher k's *final* design at its final beta and
 reruns only the final stage: that design is feasible for the lower k, and MMA
 from a feasible start accepts only feasible points of lower objective.
 Measured (1 mm, optimised lengths, beta up to 32, before ``restore.py``):
-restarting instead from the higher k's design at ``warm_start_beta`` and
-rerunning beta 8, 16, 32 gave k = 4 a design 6 % heavier (zz1R 0.06537
-against 0.06143) with the limit far from active (max g = -0.997).
+restarting instead from the higher k's design at beta = 8 and rerunning
+beta 8, 16, 32 gave k = 4 a design 6 % heavier (zz1R 0.06537 against
+0.06143) with the limit far from active (max g = -0.997).
 """
 from __future__ import annotations
 
