@@ -528,12 +528,21 @@ def test_run_refusals_leave_no_folder(inputs, tmp_path, capsys):
 # signals: a real SIGINT / SIGTERM to a subprocess
 # --------------------------------------------------------------------------
 
+def _default_signals():
+    """A suite started in the background (``cmd &`` in a non-interactive shell) passes
+    SIGINT ignored to its children, and a program rightly keeps an ignored SIGINT: the
+    child under test gets the default dispositions, as from a terminal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _interrupt(argv, sig, after, tmp_path, timeout=120):
     """Start the CLI, send ``sig`` once stdout shows the text ``after`` (or after ``after``
     seconds); (exit code, stdout, stderr)."""
     env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
     proc = subprocess.Popen([sys.executable, "-u", "-m", "robecolo_nlp", *argv], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=_default_signals)
     lines = []
     if isinstance(after, (int, float)):
         time.sleep(after)
