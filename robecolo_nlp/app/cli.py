@@ -190,10 +190,9 @@ def cmd_solve_topology(args):
     if args.plot:
         validate.check_plot("--plot", args.plot)
     # the targets are built once the spec is read; their file names are known now
-    names = [KTarget(k) for k in k_values] if k_values is not None else \
+    names = [("k", k) for k in k_values] if k_values is not None else \
         [("probability", p) for p in p_values]
-    paths = topology_paths(args.out, [n if hasattr(n, "kind") else _ProbabilityName(n[1])
-                                      for n in names])
+    paths = topology_paths(args.out, names)
     outputs = [(f"--out ({tag})", p) for tag, (j, n) in paths.items() for p in (j, n)]
     inputs = [i for i in (_spec_input(args), _solver_input("--solver", args.solver),
                           *_inputs_of(args, "lengths")) if i]
@@ -265,15 +264,6 @@ def cmd_solve_topology(args):
                          f"{', '.join(failed)}; no result written for "
                          f"{'it' if len(failed) == 1 else 'them'}")
     return EXIT_OK
-
-
-class _ProbabilityName:
-    """A probability target's name before the spec is read (for the file names)."""
-
-    kind = "probability"
-
-    def __init__(self, p_fail):
-        self.p_fail = p_fail
 
 
 def cmd_montecarlo(args):

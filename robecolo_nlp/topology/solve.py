@@ -100,9 +100,7 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     x_warm, beta_warm = x, stages[0][1]
     for rnd in range(t.max_exchange_rounds + 1):
         for stage, (p, beta) in enumerate(stages):
-            target.prepare(robot, grid, lambda: model.compliance(x, p, beta,
-                                                                 sensitivities=False)[0],
-                           critical)
+            target.prepare(robot, grid, None, critical)
             nlp = TopologyNLP(model, robot, grid, critical, target, p, beta,
                               t.constraint_margin, scale, g_scale, const, profile=profile)
             start = _warm_multipliers(lam, critical) \
@@ -175,10 +173,10 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
         if not new:
             break
         critical += new
-    c_fin, _, comp = model.compliance(x, p_last, b_last, sensitivities=False)
+    _, _, comp = model.compliance(x, p_last, b_last, sensitivities=False)
+    # ``check``: the last exchange round's verdict on this very design (x is unchanged since)
     verification = {"design": model.constraint_design, "grid": list(t.verify_grid),
-                    "grid_points": int(grid.n), "u_max_m": robot.u_max,
-                    **target.verify(robot, grid, c_fin, critical),
+                    "grid_points": int(grid.n), "u_max_m": robot.u_max, **check,
                     "nlp_margin_rel": t.constraint_margin}
     wall = time.perf_counter() - t_all
     fe = {key: model.fe.stats[key] - fe0[key] for key in fe0}

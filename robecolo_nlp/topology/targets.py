@@ -208,10 +208,15 @@ class ProbabilityTarget:
         return keep, w.size - keep.size, w
 
     def prepare(self, robot, grid, compliance, critical):
-        """Screen the sample at the stage's start design (``compliance``: c, or a callable
-        giving it)."""
+        """Screen the sample at the stage's start design: at c = ``compliance`` now, or, with
+        None, at the constraint's first evaluation (the solver's start point), so that the
+        stage's first FE solve serves the screening too."""
+        if compliance is None:
+            self._pending = (robot, grid, tuple(critical))
+            return
+        self._pending = None
         t0 = time.perf_counter()
-        c = np.asarray(compliance() if callable(compliance) else compliance, float)
+        c = np.asarray(compliance, float)
         last = self.__dict__.get("_screened_at")
         # the ranking of robots moves only with q* and with c: screen again when either does
         if last is None or last[1] != tuple(critical) or \
@@ -234,11 +239,13 @@ class ProbabilityTarget:
         of the worst |u| over q* of the screened sample."""
         u_lim = robot.u_max * (1.0 - margin)
         configs = list(critical)
-        e = self._active
 
         def evaluate(c):
+            if self.__dict__.get("_pending"):
+                self.prepare(robot, grid, c, configs)
             t0 = time.perf_counter()
-            norm, grad = sampled_deflections(robot, grid, configs, c, e, gradient=True)
+            norm, grad = sampled_deflections(robot, grid, configs, c, self._active,
+                                             gradient=True)
             arg = norm.argmax(axis=1)
             rows = np.arange(norm.shape[0])
             w, dw = norm[rows, arg], grad[rows, arg]
@@ -348,7 +355,10 @@ def make_target(spec, value, kind=None):
 
 
 def target_of(obj):
-    """("k", k) or ("probability", p_fail) of a target, a TopologyResult or a number (a k)."""
+    """("k", k) or ("probability", p_fail) of a target, a TopologyResult, such a pair
+    itself, or a number (a k)."""
+    if isinstance(obj, tuple):
+        return obj
     if hasattr(obj, "kind"):
         return (obj.kind, obj.k if obj.kind == "k" else obj.p_fail)
     if hasattr(obj, "extra"):
