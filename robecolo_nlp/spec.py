@@ -358,7 +358,8 @@ class TopologySpec:
     min_hole_m: float = 0.006
     robust_eta_offset: float = 0.25
     constraint_design: str = "eroded"
-    beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 45.0, 64.0, 90.0)
+    filter_boundary: str = "void"
+    beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 24.0, 32.0, 45.0, 64.0, 90.0)
     hessian: str = "diagonal"
     warm_start_multipliers: bool = False
     warm_start_beta: float = 32.0
@@ -570,6 +571,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         beta_continuation=beta,
         constraint_design=t.choice("constraint_design", ("eroded", "blueprint"),
                                    d.constraint_design),
+        filter_boundary=t.choice("filter_boundary", ("void", "normalised"), d.filter_boundary),
         hessian=t.choice("hessian", ("diagonal", "lbfgs"), d.hessian),
         warm_start_multipliers=t.boolean("warm_start_multipliers", d.warm_start_multipliers),
         warm_start_beta=t.number("warm_start_beta", d.warm_start_beta, low=0.0),

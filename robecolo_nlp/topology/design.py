@@ -153,7 +153,9 @@ class LinkDesignModel:
         self.mesh = self.fe.mesh
         n = self.mesh.n_elements
         self.passive = self.mesh.passive
-        h = density_filter(self.mesh.centres, self.length_scale.radius_m)
+        self.filter_boundary = t.filter_boundary
+        h = density_filter(self.mesh.centres, self.length_scale.radius_m, t.filter_boundary,
+                           spacing=t.element_size_m)
         # passive (solid ring) elements keep filtered density 1; P(1) = 1 in every projection
         keep = sp.diags((~self.passive).astype(float))
         self.filter = (keep @ h + sp.diags(self.passive.astype(float))).tocsr()

@@ -109,10 +109,18 @@ def _min_width(S: np.ndarray, dmax: int | None, frac: float, border: str) -> int
 
 def min_member_width(img, dmax: int | None = None, frac: float = 0.5, border: str = "nearest"):
     """Thinnest solid member (pixels) of the 0/1 image by the opening/residue criterion.
-    Returns None if no member thinner than dmax exists (or no solid)."""
+    ``border``: what lies outside the image ("void", "solid" or "nearest": the edge pixel
+    continued).  Returns None if no member thinner than dmax exists (or no solid)."""
     return _min_width(np.asarray(img) > 0.5, dmax, frac, border)
 
 
+#: the outside of the image, as seen from the void phase
+_VOID_PHASE_BORDER = {"void": "solid", "solid": "void", "nearest": "nearest"}
+
+
 def min_hole_width(img, dmax: int | None = None, frac: float = 0.5, border: str = "nearest"):
-    """Smallest hole / void gap (pixels) of the 0/1 image (same criterion on the void phase)."""
-    return _min_width(np.asarray(img) <= 0.5, dmax, frac, border)
+    """Smallest hole / void gap (pixels) of the 0/1 image (same criterion on the void phase;
+    ``border`` as for ``min_member_width``, in terms of the image)."""
+    if border not in _VOID_PHASE_BORDER:
+        raise ValueError("border must be 'nearest', 'void' or 'solid'")
+    return _min_width(np.asarray(img) <= 0.5, dmax, frac, _VOID_PHASE_BORDER[border])

@@ -113,7 +113,10 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     image = model.mesh.to_image(solid, fill=0.0)
     dmax = int(np.ceil(3 * max(t.min_member_m, t.min_hole_m) / h)) + 2
     member = min_member_width(image, dmax=dmax, border="void")
-    hole = min_hole_width(image, dmax=dmax, border="void")
+    # the outside of the link is what the router moves in: void, as the filter sees it
+    # ("void"); with the normalised filter a void strip at the edge is measured as a slot
+    hole = min_hole_width(image, dmax=dmax,
+                          border="void" if t.filter_boundary == "void" else "solid")
     zz1 = model.inertia(solid)
     fine_mass = m.density_kg_m3 * t.thickness_m * fine_h ** 2 * float(solid_fine.sum())
     section = {

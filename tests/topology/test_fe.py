@@ -123,6 +123,54 @@ def test_density_filter_weights_equal_a_direct_computation(rng):
     assert hg[centre, centre] == pytest.approx(expected, rel=1e-12)
 
 
+def test_void_boundary_filter_divides_every_row_by_the_full_disk_weight():
+    """Entries against max(0, r - |x_i - x_j|) / W, W the weight sum of a whole disk on the
+    grid: interior rows equal the normalised filter's, rows at the edge sum to less than 1."""
+    h_el, r = 1e-3, 3.3e-3
+    xs, ys = np.meshgrid(np.arange(30) * h_el, np.arange(12) * h_el)
+    grid = np.column_stack([xs.ravel(), ys.ravel()])
+    hv = density_filter(grid, r, "void", spacing=h_el).toarray()
+    hn = density_filter(grid, r).toarray()
+    d = np.linalg.norm(grid[:, None, :] - grid[None, :, :], axis=2)
+    w = np.maximum(0.0, r - d)
+    m = int(np.ceil(r / h_el))
+    offsets = np.arange(-m, m + 1) * h_el
+    full = sum(max(0.0, r - np.hypot(a, b)) for a in offsets for b in offsets)
+    np.testing.assert_allclose(hv, w / full, rtol=1e-12, atol=1e-15)
+    interior = np.all((grid > r) & (grid < grid.max(axis=0) - r), axis=1)
+    np.testing.assert_allclose(hv[interior], hn[interior], rtol=1e-12, atol=1e-15)
+    rows = hv.sum(axis=1)
+    corner = 0
+    assert rows[corner] < rows[5] < 1.0 and rows[interior] == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        density_filter(grid, r, "void")          # needs the grid spacing
+    with pytest.raises(ValueError):
+        density_filter(grid, r, "mirror", spacing=h_el)
+
+
+@pytest.mark.parametrize("boundary, survives", [("normalised", True), ("void", False)])
+def test_an_edge_bar_of_half_the_length_scale_survives_erosion_only_under_the_normalised_filter(
+        boundary, survives):
+    """Why the void boundary (docs/MODEL.md section 12): a solid bar along the domain's edge,
+    0.6 of the minimum width the eroded threshold allows, keeps an eroded image when the
+    filter mirrors the inside, and none when it sees the outside as void (an interior bar of
+    the same width has none either)."""
+    from robecolo_nlp.topology.design import blueprint_width_per_radius, project
+
+    h_el, r, eta_e = 1e-3, 10e-3, 0.75
+    width = int(round(0.6 * blueprint_width_per_radius(eta_e) * r / h_el))   # elements
+    ny, nx = 60, 80
+    xs, ys = np.meshgrid(np.arange(nx) * h_el, np.arange(ny) * h_el)
+    grid = np.column_stack([xs.ravel(), ys.ravel()])
+    h = density_filter(grid, r, boundary, spacing=h_el)
+    edge_bar = (np.arange(ny)[:, None] < width) & np.ones(nx, bool)
+    eroded, _ = project(h @ edge_bar.ravel().astype(float), eta_e, 200.0)
+    assert (eroded.max() > 0.5) == survives
+    inner_bar = (np.abs(np.arange(ny)[:, None] - ny // 2) < width / 2) & np.ones(nx, bool)
+    eroded_inner, _ = project(h @ inner_bar.ravel().astype(float), eta_e, 200.0)
+    assert eroded_inner.max() < 0.5
+
+
 def test_rim_ties_take_exactly_the_nodes_on_the_stepped_rim():
     dom = LinkDomain(0.28)
     mesh = dom.mesh(0.001)

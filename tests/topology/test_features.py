@@ -40,3 +40,16 @@ def test_round_dot_and_hole():
     dot = (r < 4) | corners          # a dot of diameter 8 and four big blocks
     assert min_member_width(dot, dmax=20) == 8
     assert min_hole_width(~dot, dmax=20) == 8
+
+
+def test_border_says_what_lies_outside_the_image_for_both_phases():
+    """A 3-element void strip between the image's edge and a thick solid: outside the part
+    when the outside is void (nothing thinner than the request), a slot when it is solid;
+    a 3-element solid strip at the edge is a member when the outside is void."""
+    img = np.ones((40, 60), bool)
+    img[:3, :] = False                       # void strip along the bottom edge
+    assert min_hole_width(img, dmax=20, border="solid") == 3
+    assert min_hole_width(img, dmax=20, border="void") is None
+    assert min_member_width(~img | (np.arange(40)[:, None] > 20), dmax=20, border="void") == 3
+    with pytest.raises(ValueError):
+        min_hole_width(img, border="air")

@@ -12,10 +12,11 @@ from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
 from robecolo_nlp.topology.solve import solve_topology
 from robecolo_nlp.topology.targets import KTarget
 
-# produced by this code at 4 mm (robust formulation, 9.4 mm features, beta up to 90 with
-# feasible starts from beta 45, NLopt MMA, CHOLMOD; beta up to 32 gave 0.008112, 0.008268,
-# 0.009189); the optimum is flat, so the tolerances are those of the stopping rule
-REGRESSION = {2.0: 0.008202, 3.0: 0.008255, 5.0: 0.008362}
+# produced by this code at 4 mm (robust formulation, 9.4 mm features, the filter seeing the
+# outside as void, beta 1..16, 24, 32..90 with feasible starts from beta 45, NLopt MMA, CHOLMOD;
+# with the normalised filter and no beta = 24 stage: 0.008202, 0.008255, 0.008362); the optimum
+# is flat, so the tolerances are those of the stopping rule
+REGRESSION = {2.0: 0.008276, 3.0: 0.008571, 5.0: 0.008587}
 
 
 @pytest.fixture(scope="module")

@@ -192,14 +192,20 @@ def link_model(domain, h=0.001, nu=0.3, linear_solver="auto"):
     return model
 
 
-def density_filter(centres, radius):
-    """Row-normalised cone filter H (n_el x n_el): rho_tilde = H rho.
+def density_filter(centres, radius, boundary="normalised", spacing=None):
+    """Cone filter H (n_el x n_el): rho_tilde = H rho, w_ij = max(0, radius - |x_i - x_j|)
+    (Bruns & Tortorelli 2001; Sigmund 2007): the element's own weight is ``radius``.
 
-    H_ij = w_ij / sum_k w_ik, w_ij = max(0, radius - |x_i - x_j|) (Bruns &
-    Tortorelli 2001; Sigmund 2007): the element's own weight is ``radius``.
+    ``boundary = "normalised"``: H_ij = w_ij / sum_k w_ik, so the outside of the domain
+    filters like a mirror of the inside.  ``"void"``: every row is divided by the weight sum
+    of a full disk on the regular grid of ``spacing``, so the outside counts as void
+    (Clausen & Andreassen 2017, "On filter boundary conditions in topology optimization"):
+    a member at the domain's edge then needs the same width as one inside it.
     """
     from scipy.spatial import cKDTree
 
+    if boundary not in ("normalised", "void"):
+        raise ValueError("boundary must be 'normalised' or 'void'")
     tree = cKDTree(centres)
     d = tree.sparse_distance_matrix(tree, radius, output_type="coo_matrix")
     # whether the zero self-distances are stored differs between scipy
@@ -209,5 +215,18 @@ def density_filter(centres, radius):
     diag = np.arange(n)
     hmat = sp.csr_matrix((np.r_[radius - d.data[off], np.full(n, radius)],
                           (np.r_[d.row[off], diag], np.r_[d.col[off], diag])), shape=(n, n))
-    s = np.asarray(hmat.sum(axis=1)).ravel()
+    if boundary == "void":
+        if spacing is None:
+            raise ValueError("a void filter boundary needs the grid spacing")
+        s = np.full(n, full_disk_weight(radius, spacing))
+    else:
+        s = np.asarray(hmat.sum(axis=1)).ravel()
     return (sp.diags(1.0 / s) @ hmat).tocsr()
+
+
+def full_disk_weight(radius, spacing):
+    """sum of max(0, radius - |x|) over the points of a square grid of this spacing."""
+    m = int(np.ceil(radius / spacing))
+    i = np.arange(-m, m + 1) * spacing
+    r = np.hypot(*np.meshgrid(i, i))
+    return float(np.sum(np.maximum(0.0, radius - r)))
