@@ -316,7 +316,11 @@ def write_topology(out, spec, lengths, model, topo, log=print):
     link_shapes(model.mesh, [(target_text(r), r.rho_physical, r.part, r.outline_mm)
                              for r in topo], out / "links.png")
     if all(target_of(r)[0] == "k" for r in topo):
-        zz1r_versus_k([r.k for r in topo], [r.extra["part"]["zz1R_kgm2"] for r in topo],
+        # the monotone pass acts on the objective; the part's own zz1R is drawn beside it
+        zz1r_versus_k([r.k for r in topo],
+                      {"design (dilated: the objective)": [r.zz1R_kgm2 for r in topo],
+                       "part as cut (0.5 level set)": [r.extra["part"]["zz1R_kgm2"]
+                                                       for r in topo]},
                       out / "zz1r_vs_k.png")
     return topo_data
 

@@ -108,13 +108,20 @@ def link_shapes(mesh, shapes, path, title="Optimised proximal link"):
     return path
 
 
-def zz1r_versus_k(ks, values, path, paper_ratio=2.0):
+def zz1r_versus_k(ks, series, path, paper_ratio=2.0):
+    """zz1R against k; ``series``: {label: values} (e.g. the design the objective measures
+    and the part as cut), or one list of values."""
+    if not isinstance(series, dict):
+        series = {"this library": series}
     fig, ax = plt.subplots(figsize=(5, 3.4))
-    ax.plot(ks, values, "o-", label="this library")
+    for (label, values), marker in zip(series.items(), "os^v"):
+        ax.plot(ks, values, marker + "-", label=label)
+    first = next(iter(series.values()))
     ax.set_xlabel("k")
     ax.set_ylabel("zz1R [kg m^2]")
-    ax.set_title(f"zz1R(k); ratio k=5/k=2: {values[-1] / values[0]:.3f} (paper ~{paper_ratio:g})",
+    ax.set_title(f"zz1R(k); ratio k=5/k=2: {first[-1] / first[0]:.3f} (paper ~{paper_ratio:g})",
                  fontsize=9)
+    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     save_figure(fig, path)
     plt.close(fig)
