@@ -380,6 +380,7 @@ class TopologySpec:
     proximal_2_mirrored: bool = True
     distal_wall_thickness_m: float | None = None
     linear_solver: str = "auto"
+    blas_threads: int = 1
 
 
 @dataclass(frozen=True)
@@ -594,6 +595,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         proximal_2_mirrored=t.boolean("proximal_2_mirrored", d.proximal_2_mirrored),
         distal_wall_thickness_m=wall,
         linear_solver=t.choice("linear_solver", ("auto", "cholmod", "superlu"), d.linear_solver),
+        blas_threads=t.integer("blas_threads", d.blas_threads, low=0),
     )
     t.done()
     if out.hole_diameter_m >= out.link_width_m:

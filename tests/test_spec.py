@@ -43,6 +43,9 @@ def test_shipped_spec_loads(raw):
     (lambda d: d["length_problem"]["bounds"].__setitem__("l0", [0.5, 0.1]), ["bounds.l0", "exceeds"]),
     (lambda d: d["requirements"]["loads_N"].__setitem__("f1", [20.0, 0.0]), ["loads_N.f1", "3 numbers"]),
     (lambda d: d.__setitem__("extra_table", {}), ["unknown", "extra_table"]),
+    (lambda d: d["topology"].__setitem__("filter_boundary", "mirror"),
+     ["topology.filter_boundary", "'void'", "'normalised'"]),
+    (lambda d: d["topology"].__setitem__("blas_threads", -1), ["topology.blas_threads", ">= 0"]),
 ])
 def test_bad_spec_names_the_field(raw, mutate, words):
     msg = _err(raw, mutate)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import SolveError, check_interrupt
 from ..solvers.drivers import StopRule, make_driver
+from ..threads import blas_threads
 from .design import LinkDesignModel
 from .nlp import Profile, TopologyNLP
 from .part import analyse_part
@@ -44,6 +45,14 @@ WARM_START = {"ipopt": {"warm_start_init_point": "yes", "mu_init": 1e-4,
 
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
                    log=print, warm=None):
+    """Solve problem 2 for one reliability target (``_solve_topology``), with numpy's BLAS
+    limited to ``topology.blas_threads`` threads (``robecolo_nlp.threads``)."""
+    with blas_threads(spec.topology.blas_threads):
+        return _solve_topology(spec, lengths, k, solver_config, model, rho0, log, warm)
+
+
+def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
+                    log=print, warm=None):
     """Solve problem 2 for one reliability target; returns a TopologyResult (raises SolveError).
 
     ``k``: a number (the paper's eq. 10 with that k) or a target of ``targets``
