@@ -190,8 +190,9 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
             from .runner import solve_k_independently
 
             log(f"    {len(k_values)} independent solves through the {runner.name} runner")
-            topo = solve_k_independently(runner, tspec, tl, k_values, tcfg)
-            model = LinkDesignModel(tspec, tl.l1)   # the mesh, for the files and plots
+            model = LinkDesignModel(tspec, tl.l1)   # the monotone pass, the files and plots
+            topo = solve_k_independently(runner, tspec, tl, k_values, tcfg, model=model,
+                                         log=lambda m: log("    " + m))
         for r in topo:
             data = r.to_dict()
             log(f"    {target_text(r)}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2 (zz1 = "

@@ -224,11 +224,12 @@ def cmd_solve_topology(args):
     else:
         from ..topology.design import LinkDesignModel
 
+        model = LinkDesignModel(spec, lengths.l1)   # the monotone pass, the files and plots
         try:
-            results = solve_k_independently(runner, spec, lengths, k_values, cfg)
+            results = solve_k_independently(runner, spec, lengths, k_values, cfg, model=model,
+                                            log=print)
         finally:
             runner.close()
-        model = LinkDesignModel(spec, lengths.l1)   # the mesh, for the files and plots
     _stage("writing the outputs")
     shapes, failed, unconverged = [], [], []
     for res in results:

@@ -129,19 +129,29 @@ def topology_case(case):
 def topology_solve(case):
     """One independent (cold) topology solve for any runner: ``case`` = dict(spec, lengths,
     k, solver) with a Spec, Lengths and SolverConfig.  Returns the TopologyResult, part
-    included, without its warm-start state."""
+    included, with its final design (``warm_start``: the monotone pass restarts from it)."""
     from ..topology.solve import solve_topology
 
-    res = solve_topology(case["spec"], case["lengths"], case["k"], case["solver"],
-                         log=lambda *a: None)
-    res.warm_start = None
-    return res
+    return solve_topology(case["spec"], case["lengths"], case["k"], case["solver"],
+                          log=lambda *a: None)
 
 
-def solve_k_independently(runner, spec, lengths, k_values, solver_config):
-    """The k values as independent cold solves through ``runner``, results in k order."""
-    return runner.map(topology_solve, [{"spec": spec, "lengths": lengths, "k": k,
-                                        "solver": solver_config} for k in k_values])
+def solve_k_independently(runner, spec, lengths, k_values, solver_config, model=None,
+                          log=lambda *a: None):
+    """The k values as independent cold solves through ``runner``, results in k order; then,
+    with ``topology.monotone_k``, the monotone pass here, on ``model`` (``topology.sweep``:
+    a lower k heavier than a higher one is solved again from the higher k's final design)."""
+    results = runner.map(topology_solve, [{"spec": spec, "lengths": lengths, "k": k,
+                                           "solver": solver_config} for k in k_values])
+    for res in results:
+        res.extra["sweep"] = {"pass": f"independent ({runner.name} runner)", "warm_from": None}
+    if not spec.topology.monotone_k or len(results) < 2:
+        return results
+    from ..topology.design import LinkDesignModel
+    from ..topology.sweep import monotone_pass
+
+    model = model or LinkDesignModel(spec, lengths.l1)
+    return monotone_pass(results, list(k_values), spec, lengths, solver_config, model, log)
 
 
 def runner_from_options(name, scheduler=None):

@@ -47,7 +47,20 @@ def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=print, solv
         res.extra["sweep"] = {"pass": "forward", "warm_from": None if not results
                               else target_text(results[-1])}
         results.append(res)
-    if not monotone or len(results) < 2:
+    if not monotone:
+        return results
+    return monotone_pass(results, k_values, spec, lengths, solver_config, model, log, solve)
+
+
+def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=print,
+                  solve=None):
+    """The monotone pass over solved ``results`` (one per target of ``k_values``, same order;
+    from a warm-started sweep or from independent solves through a runner): returns the
+    list with every lower target re-solved where the next stricter one came out lighter."""
+    if solve is None:
+        from .solve import solve_topology as solve
+    results = list(results)
+    if len(results) < 2:
         return results
     order = sorted(range(len(results)), key=lambda i: strictness(results[i]))
     for pos in range(len(order) - 2, -1, -1):
