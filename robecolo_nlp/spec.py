@@ -360,6 +360,7 @@ class TopologySpec:
     constraint_design: str = "eroded"
     beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 45.0, 64.0, 90.0)
     hessian: str = "diagonal"
+    formulation: str = "lifted"
     warm_start_multipliers: bool = False
     warm_start_beta: float = 32.0
     monotone_k: bool = True
@@ -571,6 +572,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         constraint_design=t.choice("constraint_design", ("eroded", "blueprint"),
                                    d.constraint_design),
         hessian=t.choice("hessian", ("diagonal", "lbfgs"), d.hessian),
+        formulation=t.choice("formulation", ("lifted", "direct"), d.formulation),
         warm_start_multipliers=t.boolean("warm_start_multipliers", d.warm_start_multipliers),
         warm_start_beta=t.number("warm_start_beta", d.warm_start_beta, low=0.0),
         monotone_k=t.boolean("monotone_k", d.monotone_k),

@@ -41,6 +41,7 @@ class Problem:
     solver_defaults: dict = field(default_factory=dict)  # backend -> options the problem
                                                          # asks for (the file wins)
     keep_alive: object = None   # Python objects (CasADi Callbacks) the symbols depend on
+    lift: object = None   # casadi form over more variables than x (topology.nlp.Lift)
 
 
 @dataclass
@@ -103,9 +104,10 @@ class StagnationStop(ca.Callback):
     that is feasible and no longer improving is taken as converged.
     """
 
-    def __init__(self, nx, ng, rule: StopRule):
+    def __init__(self, nx, ng, rule: StopRule, max_g=None):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.rule = nx, ng, rule
+        self.max_g = max_g   # x -> max g / g_scale, when IPOPT's g are not the problem's
         self.objectives, self.stopped = [], False
         self.construct("stagnation_stop", {})
 
@@ -138,7 +140,10 @@ class StagnationStop(ca.Callback):
         f = float(arg[1])
         g = np.asarray(arg[2]).ravel()
         self.objectives.append(f)
-        feasible = g.size == 0 or np.max(g) / r.g_scale <= r.feas_tol
+        if self.max_g is not None:
+            feasible = self.max_g(np.asarray(arg[0]).ravel()) <= r.feas_tol
+        else:
+            feasible = g.size == 0 or np.max(g) / r.g_scale <= r.feas_tol
         if feasible and len(self.objectives) > r.window:
             old = self.objectives[-1 - r.window]
             if abs(old - f) <= r.rel_change * abs(f):
@@ -154,7 +159,11 @@ def _jsonable(options):
 
 
 class CasadiDriver(Driver):
-    """casadi.nlpsol with the file's plugin (ipopt, sqpmethod)."""
+    """casadi.nlpsol with the file's plugin (ipopt, sqpmethod).
+
+    A problem with a ``lift`` (its CasADi form has more variables than x, e.g. the
+    topology problem's compliance numbers) starts from ``lift.start(x0)`` and reports
+    x, lam_x and lam_g of the design problem."""
 
     backend = "casadi"
 
@@ -166,10 +175,11 @@ class CasadiDriver(Driver):
         opts = self.options_to_send(max_iter, merged(problem.solver_defaults.get(self.backend, {}),
                                                      defaults or {}))
         sent = _jsonable(opts)
+        lift = problem.lift
         stop = None
         if stop_rule is not None and self.config.plugin == "ipopt":
             stop = StagnationStop(problem.casadi["x"].numel(), problem.casadi["g"].numel(),
-                                  stop_rule)
+                                  stop_rule, None if lift is None else lift.max_g)
             opts["iteration_callback"] = stop
             sent["iteration_callback"] = "StagnationStop"
         opts.update(problem.casadi_options)
@@ -177,7 +187,10 @@ class CasadiDriver(Driver):
         solver = ca.nlpsol(problem.name, self.config.plugin, problem.casadi, opts)
         t1 = time.perf_counter()
         args = dict(x0=x0, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.lbg, ubg=problem.ubg)
+        if lift is not None:
+            args.update(x0=lift.start(x0), **lift.bounds)
         if warm:
+            warm = warm if lift is None else lift.multipliers(warm)
             args.update({k: v for k, v in warm.items() if v is not None})
         res = solver(**args)
         check_interrupt()
@@ -198,12 +211,14 @@ class CasadiDriver(Driver):
         timing["solve"] = wall - (t1 - t0)
         counts = {k[len("n_call_"):]: int(v) for k, v in stats.items()
                   if k.startswith("n_call_") and isinstance(v, (int, float))}
+        x, lam_x, lam_g = (np.asarray(res[k]).ravel() for k in ("x", "lam_x", "lam_g"))
+        if lift is not None:
+            x, lam_x, lam_g = lift.design(x), lift.design(lam_x), lift.rows(lam_g)
         return SolveOutcome(
-            x=np.asarray(res["x"]).ravel(), status=status, success=success,
+            x=x, status=status, success=success,
             iterations=int(stats.get("iter_count", -1)), wall_s=wall,
             backend=self.backend, plugin=self.config.plugin, options_sent=sent,
-            lam_g=np.asarray(res["lam_g"]).ravel(), lam_x=np.asarray(res["lam_x"]).ravel(),
-            info={"timing_s": timing, "calls": counts})
+            lam_g=lam_g, lam_x=lam_x, info={"timing_s": timing, "calls": counts})
 
 
 class NloptDriver(Driver):

@@ -13,6 +13,12 @@ as CasADi Callbacks with exact first derivatives and, with
 ``topology.hessian = "diagonal"``, a diagonal positive-definite Hessian of the
 Lagrangian (the convex separable curvature of MMA's approximation, Svanberg
 1987), so that its KKT system stays sparse.
+
+``topology.formulation = "lifted"`` (the default) hands IPOPT the three
+compliance numbers as variables s = c / c_ref of their own: 3 dense equality
+rows C(x) / c_ref - s = 0 and the m target rows G(c_ref s) <= 0 in s alone, so
+IPOPT's KKT matrix has 3 dense rows for any size of q* (docs/MODEL.md
+section 10: its own work per iteration no longer grows with |q*|).
 """
 from __future__ import annotations
 
@@ -84,7 +90,7 @@ class TopologyNLP:
         zz1, dzz1 = self.model.dilated_inertia(x, self.beta)
         self._f, self._df = self.scale * zz1, self.scale * dzz1
         t3 = time.perf_counter()
-        self._c = c
+        self._c, self._dc = c, dc
         self._key = key
         self.evaluations += 1
         self.profile.add("constraint_functions", t2 - t1)
@@ -125,9 +131,13 @@ class TopologyNLP:
         self.profile.add("hessian", time.perf_counter() - t0)
         return h
 
-    def as_problem(self, hessian="diagonal"):
+    def as_problem(self, hessian="diagonal", formulation="direct"):
         """The NLP in the forms the drivers read: CasADi Callbacks (exact Jacobians,
-        and the diagonal Hessian as ``hess_lag``) and the numeric functions (NLopt)."""
+        and the diagonal Hessian as ``hess_lag``) and the numeric functions (NLopt).
+        ``formulation = "lifted"`` (with the diagonal Hessian): the CasADi form over
+        (x, s) of ``LiftedCompliance``; the numeric form is the same."""
+        if formulation == "lifted" and hessian == "diagonal" and self.m:
+            return LiftedCompliance(self).problem()
         n = self.model.n_design
         f_cb = NumericFunction("zz1_dilated", n, 1, lambda x: [self.objective(x)[0]],
                                lambda x: self.objective(x)[1][None, :])
@@ -172,7 +182,7 @@ class NumericFunction(ca.Callback):
 
     def eval(self, arg):
         check_interrupt()
-        return [ca.DM(np.asarray(self.value(np.asarray(arg[0]).ravel()), float))]
+        return [ca.DM(np.asarray(self.value(np.asarray(arg[0]).ravel()), float).tolist())]
 
     def has_jacobian(self):
         return True
@@ -183,6 +193,7 @@ class NumericFunction(ca.Callback):
         class Jacobian(ca.Callback):
             def __init__(self):
                 ca.Callback.__init__(self)
+                self.sparsity = ca.Sparsity.dense(outer.m, outer.n)
                 self.construct(name, {"enable_fd": False})
 
             def get_n_in(self):
@@ -200,7 +211,9 @@ class NumericFunction(ca.Callback):
 
             def eval(self, arg):
                 check_interrupt()
-                return [ca.DM(outer.jacobian(np.asarray(arg[0]).ravel()))]
+                # through a list: CasADi converts a NumPy array element by element (2x slower)
+                jac = np.asarray(outer.jacobian(np.asarray(arg[0]).ravel()), float)
+                return [ca.DM(self.sparsity, jac.ravel(order="F").tolist())]
 
         self._jacobian = Jacobian()  # CasADi keeps no reference to it
         return self._jacobian
@@ -239,4 +252,181 @@ class DiagonalHessian(ca.Callback):
         check_interrupt()
         h = self.nlp.hessian_diagonal(np.asarray(arg[0]).ravel(), float(arg[2]),
                                       np.asarray(arg[3]).ravel())
-        return [ca.DM(self.pattern, h)]
+        return [ca.DM(self.pattern, h.tolist())]
+
+
+class Lift:
+    """What a driver needs to run the lifted problem from a design x0 and report in x:
+    ``start(x0)`` -> the full start (x0, s0); ``design(z)`` -> x; ``multipliers(warm)``
+    -> warm-start multipliers of the lifted rows from those of the design rows;
+    ``rows(lam_g)`` -> the design rows' multipliers; ``max_g(z)`` -> max g(x) / g_scale
+    of the design problem (the stopping rule's feasibility); ``bounds``: lbx, ubx, lbg,
+    ubg of the lifted form."""
+
+    def __init__(self, n, start, max_g, extra=3):
+        self.n, self.extra, self.start, self.max_g = n, extra, start, max_g
+        self.bounds = {}
+
+    def design(self, z):
+        return np.asarray(z).ravel()[:self.n]
+
+    def rows(self, lam_g):
+        return None if lam_g is None else np.asarray(lam_g).ravel()[self.extra:]
+
+    def multipliers(self, warm):
+        out = dict(warm)
+        if warm.get("lam_x0") is not None:
+            out["lam_x0"] = np.concatenate([np.asarray(warm["lam_x0"]).ravel(),
+                                            np.zeros(self.extra)])
+        if warm.get("lam_g0") is not None:
+            out["lam_g0"] = np.concatenate([np.zeros(self.extra),
+                                            np.asarray(warm["lam_g0"]).ravel()])
+        return out
+
+
+class LiftedCompliance:
+    """The topology NLP over z = (x, s), s = c / c_ref the scaled compliance numbers:
+
+    min f(x)   s.t.   w (C(x) / c_ref - s) = 0   (3 rows, dense in x)
+                      G(c_ref s) <= 0            (m rows in s alone)
+
+w = g_scale: a relative error e of c moves the target rows by about 2 e g_scale
+(u_d^2 grows with c^2), so both kinds of rows weigh alike in IPOPT's constraint
+violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
+2 mm, beta = 16).
+
+    g depends on x only through c (``targets``), so this is the same problem; IPOPT's
+    KKT matrix has the 3 dense rows for any m instead of m.  Hessian of the
+    Lagrangian: in x the convex separable MMA curvature of f and of the three C_k with
+    their multipliers nu_k; in s the 3 x 3 sum_i lam_i d2 G_i / ds2 (central differences
+    of dG/ds, projected on the positive semi-definite cone)."""
+
+    FD_STEP = 1e-5   # relative step of the s-Hessian's differences
+
+    def __init__(self, nlp: TopologyNLP):
+        self.nlp = nlp
+        self.n, self.m = nlp.model.n_design, nlp.m
+        self.c_ref = 1.0
+        self.w = float(nlp.g_scale)
+        self._gkey, self._gval = None, None
+
+    def start(self, x0):
+        """(x0, s0) with s0 = c(x0) / c_ref; c_ref = max |c(x0)| fixes the scaling of s."""
+        x0 = np.asarray(x0, float).ravel()
+        c = self.nlp.compliance_at(x0)
+        self.c_ref = float(np.max(np.abs(c))) or 1.0
+        return np.concatenate([x0, c / self.c_ref])
+
+    def G(self, s):
+        """(g_scale G(c_ref s), its Jacobian in s), cached at the last s."""
+        key = np.asarray(s, float).tobytes()
+        if key != self._gkey:
+            t0 = time.perf_counter()
+            g, dg_dc = self.nlp.G(self.c_ref * np.asarray(s, float))
+            self._gval = (self.nlp.g_scale * g, self.nlp.g_scale * self.c_ref * dg_dc)
+            self._gkey = key
+            self.nlp.profile.add("constraint_functions", time.perf_counter() - t0)
+        return self._gval
+
+    def s_hessian(self, s, lam):
+        """sum_i lam_i d2 G_i / ds2 (3 x 3) by central differences, PSD-projected."""
+        s = np.asarray(s, float)
+        if not np.any(lam):
+            return np.zeros((3, 3))
+        h = self.FD_STEP * max(1.0, float(np.max(np.abs(s))))
+        H = np.empty((3, 3))
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = h
+            gp = self.nlp.G(self.c_ref * (s + e))[1]
+            gm = self.nlp.G(self.c_ref * (s - e))[1]
+            H[:, k] = lam @ ((gp - gm) * (self.nlp.g_scale * self.c_ref / (2 * h)))
+        w, v = np.linalg.eigh(0.5 * (H + H.T))
+        return (v * np.maximum(w, 0.0)) @ v.T
+
+    def hessian(self, z, lam_f, lam_g):
+        """Upper triangle of the Hessian approximation (diagonal in x, 3 x 3 in s)."""
+        t0 = time.perf_counter()
+        nlp = self.nlp
+        x, s = z[:self.n], z[self.n:]
+        nlp._ensure(x)
+        nu, lam = np.asarray(lam_g[:3], float), np.asarray(lam_g[3:], float)
+        hx = abs(float(lam_f)) * np.abs(nlp._df) + np.abs(nu) @ np.abs(self.dc(x))
+        hx = (2.0 / nlp.asymptote) * hx + 1e-12 * (np.abs(nlp._df).max() + 1.0)
+        Hs = self.s_hessian(s, lam)
+        nlp.profile.add("hessian", time.perf_counter() - t0)
+        return np.concatenate([hx, Hs[self.TRIU]])
+
+    #: the upper triangle's nonzeros in CasADi's (column-major) order
+    TRIU = (np.array([0, 0, 1, 0, 1, 2]), np.array([0, 1, 1, 2, 2, 2]))
+
+    def C(self, x):
+        """The equality rows' C part w C(x) / c_ref (3,)."""
+        return (self.w / self.c_ref) * self.nlp.compliance_at(x)
+
+    def dc(self, x):
+        """d(w C / c_ref)/dx (3, n)."""
+        self.nlp._ensure(x)
+        return (self.w / self.c_ref) * self.nlp._dc
+
+    def problem(self):
+        nlp, n, m = self.nlp, self.n, self.m
+        f_cb = NumericFunction("zz1_dilated", n, 1, lambda x: [nlp.objective(x)[0]],
+                               lambda x: nlp.objective(x)[1][None, :])
+        c_cb = NumericFunction("c_eroded", n, 3, self.C, self.dc)
+        g_cb = NumericFunction("g_of_c", 3, m, lambda s: self.G(s)[0], lambda s: self.G(s)[1])
+        x, s = ca.MX.sym("rho", n), ca.MX.sym("s", 3)
+        # the Problem's bounds are the design problem's (NLopt reads them with ``numeric``);
+        # the lift carries those of the CasADi form over (x, s)
+        problem = Problem("topology", np.zeros(n), np.ones(n), np.full(m, -np.inf),
+                          np.zeros(m), casadi={"x": ca.vertcat(x, s), "f": f_cb(x),
+                                               "g": ca.vertcat(c_cb(x) - self.w * s, g_cb(s))},
+                          numeric=nlp)
+        hess = LiftedHessian(self)
+        problem.casadi_options = {"hess_lag": hess}
+        problem.solver_defaults = {"casadi": {"ipopt": {"hessian_approximation": "exact"}}}
+        problem.lift = Lift(n, self.start, lambda z: float(np.max(
+            nlp.constraints(np.asarray(z).ravel()[:n])[0])) / nlp.g_scale)
+        inf = np.full(3, np.inf)
+        problem.lift.bounds = {"lbx": np.concatenate([np.zeros(n), -inf]),
+                               "ubx": np.concatenate([np.ones(n), inf]),
+                               "lbg": np.concatenate([np.zeros(3), np.full(m, -np.inf)]),
+                               "ubg": np.zeros(3 + m)}
+        problem.keep_alive = [f_cb, c_cb, g_cb, hess]
+        return problem
+
+
+class LiftedHessian(ca.Callback):
+    """``hess_lag`` (z, p, lam_f, lam_g) -> triu(H) of ``LiftedCompliance``."""
+
+    def __init__(self, lifted: LiftedCompliance):
+        ca.Callback.__init__(self)
+        self.lifted = lifted
+        self.n, self.ng = lifted.n + 3, 3 + lifted.m
+        self.pattern = ca.diagcat(ca.Sparsity.diag(lifted.n), ca.Sparsity.upper(3))
+        self.construct("hess_lag", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 4
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ("x", "p", "lam_f", "lam_g")[i]
+
+    def get_name_out(self, i):
+        return "triu_hess_gamma_x_x"
+
+    def get_sparsity_in(self, i):
+        return (ca.Sparsity.dense(self.n, 1), ca.Sparsity(0, 1), ca.Sparsity.dense(1, 1),
+                ca.Sparsity.dense(self.ng, 1))[i]
+
+    def get_sparsity_out(self, i):
+        return self.pattern
+
+    def eval(self, arg):
+        check_interrupt()
+        h = self.lifted.hessian(np.asarray(arg[0]).ravel(), float(arg[2]),
+                                np.asarray(arg[3]).ravel())
+        return [ca.DM(self.pattern, h.tolist())]
