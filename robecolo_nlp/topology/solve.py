@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SolveError, check_interrupt
+from ..solvers.config import merged
 from ..solvers.drivers import StopRule, make_driver
 from .design import LinkDesignModel
 from .nlp import Profile, TopologyNLP
@@ -40,6 +41,12 @@ def grayness(rho_bar):
 WARM_START = {"ipopt": {"warm_start_init_point": "yes", "mu_init": 1e-4,
                         "warm_start_bound_push": 1e-6, "warm_start_slack_bound_push": 1e-6,
                         "warm_start_mult_bound_push": 1e-6}}
+
+#: IPOPT options for a stage started from a previous design only (docs/MODEL.md section 10):
+#: a small barrier and a small push from the bounds, the bound multipliers mu / slack, so
+#: that IPOPT does not first pull a nearly 0/1 design back to the middle of [0, 1]
+PRIMAL_WARM_START = {"ipopt": {"mu_init": 1e-3, "bound_push": 1e-4, "bound_frac": 1e-4,
+                               "bound_mult_init_method": "mu-based"}}
 
 
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
@@ -83,6 +90,10 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     # gradient is O(1) for the objective and the constraints alike
     scale, g_scale = nd / zz1_full, float(nd)
     stop_rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale)
+    # IPOPT's filter accepts a violation up to theta_max_fact max(1, theta(x0)) (the sum of
+    # the rows' violations; default factor 1e4): here the constraint margin in g's units,
+    # independent of the mesh (docs/MODEL.md section 10)
+    filter_limit = {"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}}
     p_last, b_last = stages[-1]
 
     c0, _, _ = model.compliance(x, stages[0][0], stages[0][1], sensitivities=False)
@@ -113,17 +124,22 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             # MMA from an infeasible start can wreck the design (restore.py): lift it first
             x, lift = feasible_start(nlp, x, g_scale) if beta >= t.feasible_start_beta \
                 else (x, None)
-            out = driver.solve(nlp.as_problem(t.hessian), x, max_iter=cap,
-                               stop_rule=stop_rule, warm=start,
-                               defaults=WARM_START if start else None)
+            # a stage from a previous design: IPOPT's primal warm start (the file wins)
+            primal = rnd > 0 or stage > 0 or warm is not None or rho0 is not None
+            defaults = merged(filter_limit, WARM_START if start else
+                              PRIMAL_WARM_START if primal else {})
+            out = driver.solve(nlp.as_problem(t.hessian, t.formulation), x, max_iter=cap,
+                               stop_rule=stop_rule, warm=start, defaults=defaults)
             check_interrupt()
             stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
             if not last and not out.success and cap < t.max_iter_per_stage and \
                     float(np.max(nlp.constraints(np.clip(out.x, 0, 1))[0])) / g_scale > \
                     t.constraint_margin:
                 # never sharpen an infeasible design: finish this stage first
-                out = driver.solve(nlp.as_problem(t.hessian), np.clip(out.x, 0.0, 1.0),
-                                   max_iter=t.max_iter_per_stage - cap, stop_rule=stop_rule)
+                out = driver.solve(nlp.as_problem(t.hessian, t.formulation),
+                                   np.clip(out.x, 0.0, 1.0), max_iter=t.max_iter_per_stage - cap,
+                                   stop_rule=stop_rule,
+                                   defaults=merged(filter_limit, PRIMAL_WARM_START))
                 stage_iterations += out.iterations
                 stage_wall += out.wall_s
                 calls.append(out.iterations)
