@@ -3,7 +3,6 @@ the NLP's derivatives through the whole chain, solver files."""
 import numpy as np
 import pytest
 
-from robecolo_nlp.errors import SolveError
 from robecolo_nlp.solvers.config import load_solver_config
 from robecolo_nlp.topology.design import LinkDesignModel
 from robecolo_nlp.topology.nlp import TopologyNLP
@@ -146,17 +145,81 @@ def test_projection_and_its_derivative():
     assert np.all(step[rt < 0.49] < 1e-6) and np.all(step[rt > 0.51] > 1 - 1e-6)
 
 
-def test_ipopt_reports_what_it_reaches(coarse, PAPER):
-    """IPOPT with the diagonal Hessian (not the default: docs/MODEL.md section 10) either
-    returns a design satisfied on the grid or fails with its status, never a false pass."""
+def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
+    """IPOPT (ipopt.toml, the lifted formulation, the filter limit and the primal warm
+    start of docs/MODEL.md section 10): the cold k = 3 solve at 4 mm converges to a
+    design and a part satisfied on the whole grid, near MMA's inertia."""
     s, model = coarse
-    try:
-        res = solve_topology(s, PAPER, 2.0, load_solver_config("ipopt.toml"), model=model,
-                             log=lambda *a: None)
-    except SolveError as exc:
-        assert exc.status and exc.stats["history"]
-        return
+    res = solve_topology(s, PAPER, 3.0, load_solver_config("ipopt.toml"), model=model,
+                         log=lambda *a: None)
+    assert res.solver["converged"], res.solver["status"]
     assert res.verification["satisfied"] and res.extra["part"]["satisfied"]
+    assert res.history[-1]["max_g"] <= s.topology.constraint_margin
+    # the filter limit kept every stage near feasible: no stage ended far infeasible
+    assert max(h["max_g"] for h in res.history) < 0.05, [h["max_g"] for h in res.history]
+    assert res.zz1_kgm2 <= 1.05 * REGRESSION[3.0]
+    assert res.solver["options_sent"]["ipopt"]["theta_max_fact"] == pytest.approx(
+        s.topology.constraint_margin * model.n_design)
+
+
+def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):
+    """The lifted CasADi form (x, s = c / c_ref): its rows at s = C(x) / c_ref are the
+    direct rows, the chain dG/ds dC/dx is the direct Jacobian, dG/ds and the s-block of
+    the Hessian agree with central differences, and the KKT sees 3 dense rows."""
+    import casadi as ca
+
+    from robecolo_nlp.topology.nlp import LiftedCompliance
+
+    s, model = coarse
+    robot = RobotData.from_spec(s, PAPER)
+    grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
+    critical = [(0, 0), (440, 1), (200, 0), (220, 1)]
+    nlp = TopologyNLP(model, robot, grid, critical, KTarget(3.0), 3.0, 8.0, 0.0, 1.0,
+                      float(model.n_design), 0.0)
+    lifted = LiftedCompliance(nlp)
+    problem = lifted.problem()
+    x = rng.uniform(0.3, 0.9, model.n_design)
+    z = problem.lift.start(x)
+    n, m = model.n_design, len(critical)
+    assert z.shape == (n + 3,) and np.max(np.abs(z[n:])) == pytest.approx(1.0)
+    zs, g = problem.casadi["x"], problem.casadi["g"]
+    fun = ca.Function("g", [zs], [g, ca.jacobian(g, zs)])
+    gv, jac = fun(z)
+    gv, jac = np.asarray(gv).ravel(), jac.sparse()
+    # structure: 3 rows dense in x (and -w I in s), the m target rows in s alone
+    assert jac.nnz == 3 * n + 3 + 3 * m
+    np.testing.assert_allclose(gv[:3], 0.0, atol=1e-9 * lifted.w)
+    g_direct, dg_direct = nlp.constraints(x)
+    np.testing.assert_allclose(gv[3:], g_direct, rtol=1e-12)
+    J = jac.toarray()
+    chain = J[3:, n:] @ J[:3, :n] / lifted.w
+    np.testing.assert_allclose(chain, dg_direct, rtol=1e-9, atol=1e-12 * np.abs(dg_direct).max())
+    h = 1e-6
+    for k in range(3):
+        e = np.zeros(n + 3)
+        e[n + k] = h
+        fd = (np.asarray(fun(z + e)[0]).ravel() - np.asarray(fun(z - e)[0]).ravel()) / (2 * h)
+        np.testing.assert_allclose(J[:, n + k], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    lam = np.array([0.3, 1.2, 0.5, 0.8])
+    Hs = lifted.s_hessian(z[n:], lam)
+    fd = np.empty((3, 3))
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1e-4
+        fd[:, k] = lam @ (lifted.G(z[n:] + e)[1] - lifted.G(z[n:] - e)[1]) / 2e-4
+    fd = 0.5 * (fd + fd.T)
+    w, v = np.linalg.eigh(fd)
+    np.testing.assert_allclose(Hs, (v * np.maximum(w, 0)) @ v.T, rtol=1e-5,
+                               atol=1e-6 * np.abs(fd).max())
+    assert np.all(np.linalg.eigvalsh(Hs) >= -1e-9 * np.abs(Hs).max())
+    # the x-block: MMA's curvature of f and of the three equality rows with |nu_k|
+    nu = np.array([0.1, -0.2, 0.3])
+    hv = lifted.hessian(z, 2.0, np.concatenate([nu, lam]))
+    f, df = nlp.objective(x)
+    expect = 2.0 / nlp.asymptote * (2.0 * np.abs(df) + np.abs(nu) @ np.abs(J[:3, :n]))
+    np.testing.assert_allclose(hv[:n], expect, rtol=1e-9, atol=1e-9 * expect.max())
+    assert hv.size == problem.casadi_options["hess_lag"].sparsity_out(0).nnz() == n + 6
+
 
 
 def test_result_reads_back_equal(solved, tmp_path):
