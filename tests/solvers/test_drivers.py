@@ -42,17 +42,23 @@ def test_max_iter_in_the_file_limits_every_lengths_solve(spec, params, three):
 def test_max_iter_in_the_file_limits_every_topology_stage(topology_coarse, paper_lengths, three):
     s, model, solved = topology_coarse
     # three iterations from a cold start end infeasible up to beta = 32; the stages from
-    # topology.feasible_start_beta start lifted to a feasible design, so the solve returns a
-    # result that is reported as not converged, with the history
-    res = solve_topology(s, paper_lengths, 3.0, three, model=model, log=lambda *a: None)
-    history = res.history
-    assert res.solver["status"] == "Maximum_Iterations_Exceeded"
-    assert not res.solver["converged"] and not res.solver["success"]
+    # topology.feasible_start_beta start lifted to a feasible design, and IPOPT's three
+    # iterations from there may end feasible (a result reported as not converged) or not
+    # (a SolveError naming the status): either way with every stage held to three
+    try:
+        res = solve_topology(s, paper_lengths, 3.0, three, model=model, log=lambda *a: None)
+    except SolveError as exc:
+        assert "Maximum_Iterations_Exceeded" in str(exc)
+        history, sent = exc.stats["history"], exc.stats["options_sent"]
+    else:
+        assert res.solver["status"] == "Maximum_Iterations_Exceeded"
+        assert not res.solver["converged"] and not res.solver["success"]
+        history, sent = res.history, res.solver["options_sent"]
     assert any(h["max_g"] > 1e-2 for h in history if h["beta"] < s.topology.feasible_start_beta)
     # every IPOPT call (a stage that ends infeasible is continued by a second call)
     assert history and all(n <= 3 for h in history for n in h["solver_calls"])
     assert s.topology.max_iter_per_stage != 3
-    assert res.solver["options_sent"]["ipopt"]["max_iter"] == 3
+    assert sent["ipopt"]["max_iter"] == 3
 
 
 def test_an_infeasible_end_of_the_last_stage_is_a_failure(topology_coarse, paper_lengths,
