@@ -8,7 +8,7 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "robecolo_nlp"
-LAYER = {"errors": 0, "files": 0, "spec": 0, "model": 1, "solvers": 2, "lengths": 3,
+LAYER = {"errors": 0, "files": 0, "spec": 0, "threads": 0, "model": 1, "solvers": 2, "lengths": 3,
          "topology": 3, "checks": 4, "app": 5, "__init__": 6, "__main__": 6}
 
 
