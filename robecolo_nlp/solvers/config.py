@@ -4,8 +4,8 @@ A solver file is TOML (read with the standard library, so ``tol = 1e-8`` stays
 a float)::
 
     [solver]
-    backend = "casadi"          # casadi | nlopt | pyomo
-    plugin = "ipopt"            # e.g. ipopt, sqpmethod; LD_MMA; auto (pyomo)
+    backend = "casadi"          # casadi | nlopt | mma | pyomo
+    plugin = "ipopt"            # e.g. ipopt, sqpmethod; LD_MMA; svanberg (mma); auto (pyomo)
     problems = ["lengths", "topology"]
     [options]                   # handed to the solver untouched, for every problem
     ipopt = { tol = 1e-8 }
@@ -31,6 +31,7 @@ PROBLEM_KINDS = ("lengths", "topology")
 PLUGINS = {
     "casadi": ("ipopt", "sqpmethod"),
     "nlopt": ("LD_MMA", "LD_CCSAQ"),
+    "mma": ("svanberg",),
     "pyomo": ("auto", "ipopt", "ripopt", "casadi"),
 }
 
@@ -40,6 +41,7 @@ SUPPORTS = {
     ("casadi", "sqpmethod"): ("lengths",),
     ("nlopt", "LD_MMA"): ("topology",),
     ("nlopt", "LD_CCSAQ"): ("topology",),
+    ("mma", "svanberg"): ("topology",),
     ("pyomo", "auto"): ("lengths",),
     ("pyomo", "ipopt"): ("lengths",),
     ("pyomo", "ripopt"): ("lengths",),
@@ -147,6 +149,46 @@ NLOPT_OPTIONS = {"maxeval": int, "ftol_rel": float, "xtol_rel": float, "ftol_abs
                  "maxtime": float, "inner_maxeval": float, "verbosity": float}
 
 
+#: [options.mma] of our MMA (solvers/mma.py, MMADriver): name -> (kind, lowest, highest,
+#: whether the ends are allowed, what it is); kind int or float
+MMA_OPTIONS = {
+    "max_iter": (int, 0, None, True, "iteration limit (outer iterations)"),
+    "move": (float, 0.0, 1.0, False, "move limit in box widths, in (0, 1]"),
+    "asy_init": (float, 0.01, 10.0, True, "first asymptote distance in box widths"),
+    "asy_incr": (float, 1.0, None, True, "asymptote widening factor, >= 1"),
+    "asy_decr": (float, 0.0, 1.0, False, "asymptote narrowing factor, in (0, 1]"),
+    "c": (float, 0.0, None, False, "linear cost of the artificial variables, > 0"),
+    "d": (float, 0.0, None, False, "quadratic cost of the artificial variables, > 0"),
+    "sub_tol": (float, 0.0, 1.0, False, "final barrier parameter of the dual solve"),
+    "sub_max_iter": (int, 1, None, True, "Newton steps per dual solve"),
+    "rel_change": (float, 0.0, None, True, "stagnation test: relative change of f"),
+    "window": (int, 1, None, True, "stagnation test: over this many iterations"),
+    "feas_tol": (float, 0.0, None, True, "feasible: max g / g_scale <= feas_tol"),
+    "kkt_tol": (float, 0.0, None, True, "KKT residual test (0: off)"),
+}
+
+
+def _validate_mma(options, where):
+    unknown = sorted(set(options) - {"mma"})
+    if unknown:
+        raise SpecError(f"{where}: [options] for mma go in [options.mma]; unexpected {unknown}")
+    for key, value in options.get("mma", {}).items():
+        rule = MMA_OPTIONS.get(key)
+        if rule is None:
+            raise SpecError(f"{where}: options.mma.{key} is not supported; allowed: "
+                            f"{', '.join(sorted(MMA_OPTIONS))}")
+        kind, low, high, closed, what = rule
+        number = not isinstance(value, bool) and (isinstance(value, int) if kind is int
+                                                  else isinstance(value, (int, float)))
+        inside = number and (value >= low if closed else value > low) and \
+            (high is None or value <= high)
+        if not inside:
+            bounds = f"{'[' if closed else '('}{low:g}, {'inf)' if high is None else f'{high:g}]'}"
+            raise SpecError(f"{where}: options.mma.{key} must be "
+                            f"{'an integer' if kind is int else 'a number'} in {bounds} "
+                            f"({what}), got {value!r}")
+
+
 def solver_message(exc):
     """The last non-empty line of a solver's error text: the part that explains it."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
@@ -165,7 +207,8 @@ def validate_options(cfg: SolverConfig):
 def _validate_problem_options(cfg, options, where):
     """CasADi validates names and types when a solver is constructed: build one on
     a one-variable NLP and turn its complaint into a SpecError that names the
-    file.  NLopt options are checked against the ones this library forwards.
+    file.  NLopt options are checked against the ones this library forwards; our MMA's
+    against ``MMA_OPTIONS`` (names, types and ranges).
     """
     if cfg.backend == "casadi":
         import casadi as ca
@@ -180,6 +223,8 @@ def _validate_problem_options(cfg, options, where):
                             f"casadi.nlpsol_options('{cfg.plugin}')\")") from None
     elif cfg.backend == "pyomo":
         _validate_pyomo(cfg, options, where)
+    elif cfg.backend == "mma":
+        _validate_mma(options, where)
     elif cfg.backend == "nlopt":
         opts = options.get("nlopt", {})
         unknown = sorted(set(options) - {"nlopt"})

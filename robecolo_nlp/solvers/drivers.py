@@ -285,6 +285,83 @@ class NloptDriver(Driver):
             backend=self.backend, plugin=self.config.plugin, options_sent=sent)
 
 
+class MMADriver(Driver):
+    """Our NumPy MMA (``solvers/mma.py``) on ``problem.numeric`` (constraints g <= 0):
+    one evaluation of f, g and their gradients per iteration.
+
+    Stopping: the problem's StopRule (feasible and f stagnant over ``window``
+    iterations), each field overridable by the file (``rel_change``, ``window``,
+    ``feas_tol``); optionally a KKT residual test (``kkt_tol``); the iteration limit
+    ``max_iter`` (outer iterations: evaluations after the start point).  The
+    iteration limit and an infeasible end are failures."""
+
+    backend = "mma"
+
+    def iteration_defaults(self, max_iter):
+        return {"mma": {"max_iter": int(max_iter)}}
+
+    def solve(self, problem, x0, max_iter=None, stop_rule=None, warm=None, defaults=None):
+        from . import mma
+
+        sent = self.options_to_send(max_iter, merged(problem.solver_defaults.get(self.backend, {}),
+                                                     defaults or {}))
+        opts = sent.get("mma", {})
+        rule = stop_rule or StopRule(rel_change=0.0, window=10, feas_tol=1e-6)
+        rel_change = float(opts.get("rel_change", rule.rel_change))
+        window = int(opts.get("window", rule.window))
+        feas_tol = float(opts.get("feas_tol", rule.feas_tol))
+        kkt_tol = float(opts.get("kkt_tol", 0.0))
+        method = mma.MMAOptions(**{k: v for k, v in opts.items()
+                                   if k in mma.MMAOptions.__dataclass_fields__})
+        num = problem.numeric
+        callback_s = [0.0]
+
+        def evaluate(x):
+            t = time.perf_counter()
+            f, df = num.objective(x)
+            g, dg = num.constraints(x)
+            callback_s[0] += time.perf_counter() - t
+            return float(f), np.asarray(df, float), np.asarray(g, float).ravel(), \
+                np.asarray(dg, float).reshape(np.size(g), -1)
+
+        objectives = []
+
+        def stop(k, f, g, kkt):
+            if not (np.isfinite(f) and np.all(np.isfinite(g))):
+                return "Invalid_Number_Detected"
+            objectives.append(f)
+            if g.size and float(np.max(g)) / rule.g_scale > feas_tol:
+                return None
+            if kkt_tol > 0 and kkt <= kkt_tol:
+                return "KKT_Tolerance_Reached"
+            if rel_change > 0 and len(objectives) > window and \
+                    abs(objectives[-1 - window] - f) <= rel_change * abs(f):
+                return "Stagnation_Stop"
+            return None
+
+        t0 = time.perf_counter()
+        res = mma.minimize(evaluate, np.asarray(x0, float), problem.lbx, problem.ubx,
+                           int(opts.get("max_iter", 1000)), stop, method,
+                           on_iteration=check_interrupt)
+        solve_s = time.perf_counter() - t0
+        feasible = res.g.size == 0 or float(np.max(res.g)) / rule.g_scale <= feas_tol
+        if res.stopped is None:
+            status = "Maximum_Iterations_Exceeded" + (" (feasible)" if feasible
+                                                       else " (infeasible)")
+        else:
+            status = res.stopped
+        return SolveOutcome(
+            x=res.x, status=status,
+            success=res.stopped in ("Stagnation_Stop", "KKT_Tolerance_Reached"),
+            iterations=res.iterations, wall_s=solve_s, backend=self.backend,
+            plugin=self.config.plugin, options_sent=sent,
+            info={"timing_s": {"solve": solve_s, "nlp_callbacks": callback_s[0],
+                               "optimizer": res.optimizer_s, "optimizer_dual": res.dual_s},
+                  "mma": {"newton_steps": res.newton_steps, "dual_failures": res.dual_failures,
+                          "kkt_residual": res.kkt, "max_g": float(np.max(res.g))
+                          if res.g.size else None}})
+
+
 class PyomoDriver(Driver):
     """A Pyomo model (``problem.pyomo``) solved through an AMPL NL file."""
 
@@ -307,7 +384,7 @@ class PyomoDriver(Driver):
                             info=info)
 
 
-DRIVERS = {"casadi": CasadiDriver, "nlopt": NloptDriver, "pyomo": PyomoDriver}
+DRIVERS = {"casadi": CasadiDriver, "nlopt": NloptDriver, "mma": MMADriver, "pyomo": PyomoDriver}
 
 
 def make_driver(config: SolverConfig, kind) -> Driver:

@@ -225,6 +225,8 @@ def _profile(fe, profile, solver_time, wall, iterations):
         "solver_callbacks_s": callbacks,
         "solver_construction_s": solver_time.get("construct", 0.0),
         "solver_own_s": max(solver_time.get("solve", 0.0) - callbacks, 0.0),
+        # a solver that times its own parts (solvers/mma.py: the whole step, the dual solves)
+        **{f"{key}_s": value for key, value in solver_time.items() if key.startswith("optimizer")},
         "solver_calls_s": {k[4:] if k.startswith("nlp_") else k: v
                            for k, v in solver_time.items()
                            if k.startswith("nlp_") or k == "callback_fun"},

@@ -1,0 +1,348 @@
+"""Svanberg's Method of Moving Asymptotes in NumPy: min f(x) s.t. g_i(x) <= 0, xmin <= x <= xmax.
+
+The classic method (Svanberg 1987, in the form of his 2007 ``mmasub.m``), one
+evaluation of f, g and their gradients per outer iteration:
+
+1. *Asymptotes* L < x < U (``asymptotes``): at the first two iterations
+   x -+ asy_init (xmax - xmin); then per variable, the distance to x grows by
+   asy_incr where x moved the same way twice, shrinks by asy_decr where it
+   oscillated, clamped to 0.01 ... 10 box widths.
+2. *Approximation* (``approximate``): every function h (f and each g_i) is
+   replaced by the convex separable
+   h~(x) = r + sum_j p_j / (U_j - x_j) + q_j / (x_j - L_j),
+   p_j = (U_j - x_j)^2 (1.001 h'_j+ + 0.001 h'_j- + raa0 / (xmax - xmin)_j),
+   q_j the same with the signs swapped (Svanberg 2007: the small terms make
+   every h~ strictly convex); it agrees with h and h' at x.  Each x_j is kept
+   in [alpha_j, beta_j]: 10 % of the way to an asymptote, at most ``move`` box
+   widths from x, and inside the box.
+3. *Subproblem*  min f~(x) + sum_i c_i y_i + d_i y_i^2 / 2  s.t.  g~_i(x) - y_i <= 0,
+   y >= 0, alpha <= x <= beta.  The artificial y_i (Svanberg's a0 = 1, a_i = 0,
+   so his z is 0 at the optimum and is left out) keep it feasible when the
+   linearised constraints are not; a large c_i makes y = 0 whenever possible.
+   Before it is solved, the objective and every constraint row are divided by
+   their size at x (and c, d follow): the same subproblem, whose dual no longer
+   depends on how the caller scaled f and g.
+4. *Dual* (``solve_dual``): for multipliers lam >= 0 the Lagrangian separates,
+   x_j(lam) and y_i(lam) are closed form, and the concave dual W(lam) is
+   maximised by an interior-point Newton method in the m multipliers only (as
+   the dual solver of Aage's TopOpt_in_PETSc MMA.cc): each Newton step costs a
+   few passes over the m x n coefficients and one m x m solve, no loop over the
+   n variables.  Warm-started from the previous iteration's multipliers.
+
+``minimize`` runs the outer loop with a caller's stopping test.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Svanberg (2007, mmasub.m): how far alpha/beta stay from the asymptotes, and the
+#: absolute term that keeps p and q positive where a gradient is zero
+ALBEFA = 0.1
+RAA0 = 1e-5
+#: asymptote distances are clamped to this many box widths (mmasub.m)
+ASY_MIN, ASY_MAX = 0.01, 10.0
+
+
+@dataclass(frozen=True)
+class MMAOptions:
+    """The method's parameters (defaults: Svanberg's, except ``move``; see config.MMA_OPTIONS)."""
+
+    move: float = 0.5          # move limit, in box widths
+    asy_init: float = 0.5      # first asymptote distance, in box widths
+    asy_incr: float = 1.2      # widen where a variable moved the same way twice
+    asy_decr: float = 0.7      # narrow where it oscillated
+    c: float = 1000.0          # linear cost of the artificial variables y_i
+    d: float = 1.0             # quadratic cost of y_i (> 0: y(lam) is then unique)
+    sub_tol: float = 1e-7      # final barrier parameter of the dual solve (mmasub's epsimin)
+    sub_max_iter: int = 300    # Newton steps per dual solve, all barrier levels together
+
+
+@dataclass
+class Subproblem:
+    """The convex separable approximation at one point (step 2 of the module doc)."""
+
+    low: np.ndarray
+    upp: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    p0: np.ndarray             # (n,) objective
+    q0: np.ndarray
+    P: np.ndarray              # (m, n) constraints
+    Q: np.ndarray
+    b: np.ndarray              # (m,) the constraints read  P/(U-x) + Q/(x-L) - y <= b
+    c: np.ndarray
+    d: np.ndarray
+    row_scale: np.ndarray      # each constraint row is divided by this (y too) ...
+    obj_scale: float           # ... and the objective by this: multipliers are
+                               # lam_true = lam * obj_scale / row_scale
+    work: np.ndarray = None    # (2, m, n) scratch of the dual solve
+
+    def __post_init__(self):
+        if self.work is None:
+            self.work = np.empty((2,) + self.P.shape)
+
+    def y_of(self, lam):
+        return np.maximum(lam - self.c, 0.0) / self.d
+
+    def constraints(self, x):
+        """The normalised constraints' variable part: the subproblem asks
+        constraints(x) - y <= b."""
+        return self.P @ (1.0 / (self.upp - x)) + self.Q @ (1.0 / (x - self.low))
+
+    def objective(self, x):
+        """The normalised objective without its constant."""
+        return float(self.p0 @ (1.0 / (self.upp - x)) + self.q0 @ (1.0 / (x - self.low)))
+
+
+def asymptotes(iteration, x, x1, x2, low, upp, xmin, xmax, opts: MMAOptions):
+    """(L, U) for the subproblem at x; ``iteration`` counts from 1, x1 and x2 are the
+    previous two iterates, low and upp the previous asymptotes."""
+    width = xmax - xmin
+    if iteration <= 2:
+        return x - opts.asy_init * width, x + opts.asy_init * width
+    trend = (x - x1) * (x1 - x2)
+    factor = np.where(trend > 0, opts.asy_incr, np.where(trend < 0, opts.asy_decr, 1.0))
+    low = np.clip(x - factor * (x1 - low), x - ASY_MAX * width, x - ASY_MIN * width)
+    upp = np.clip(x + factor * (upp - x1), x + ASY_MIN * width, x + ASY_MAX * width)
+    return low, upp
+
+
+def approximate(x, df, g, dg, low, upp, xmin, xmax, opts: MMAOptions):
+    """The subproblem at x (f's gradient df (n,), g (m,), dg (m, n)), normalised."""
+    width = np.maximum(xmax - xmin, 1e-5)
+    alpha = np.maximum.reduce([low + ALBEFA * (x - low), x - opts.move * width, xmin])
+    beta = np.minimum.reduce([upp - ALBEFA * (upp - x), x + opts.move * width, xmax])
+    ux2, xl2 = (upp - x) ** 2, (x - low) ** 2
+    floor = RAA0 / width
+
+    def coefficients(grad):
+        plus, minus = np.maximum(grad, 0.0), np.maximum(-grad, 0.0)
+        extra = 1e-3 * (plus + minus) + floor
+        return (plus + extra) * ux2, (minus + extra) * xl2
+
+    p0, q0 = coefficients(df)
+    P, Q = coefficients(dg)
+    uxinv, xlinv = 1.0 / (upp - x), 1.0 / (x - low)
+    # Rows in units of their own size at x (the sum of their positive terms), the
+    # objective too: the same subproblem (c and d follow, below), but the dual's
+    # barrier and tolerances no longer depend on how the caller scaled f and g
+    # (measured: a disconnected design gave constraint terms of 1e11 and the unscaled
+    # dual stalled)
+    obj_scale = float(p0 @ uxinv + q0 @ xlinv)
+    row_scale = P @ uxinv + Q @ xlinv
+    p0, q0 = p0 / obj_scale, q0 / obj_scale
+    P /= row_scale[:, None]
+    Q /= row_scale[:, None]
+    b = 1.0 - g / row_scale
+    return Subproblem(low, upp, alpha, beta, p0, q0, P, Q, b,
+                      opts.c * row_scale / obj_scale, opts.d * row_scale ** 2 / obj_scale,
+                      row_scale, obj_scale)
+
+
+@dataclass
+class DualSolution:
+    """The subproblem's solution, y and lam in the caller's units of f and g."""
+
+    x: np.ndarray
+    y: np.ndarray
+    lam: np.ndarray
+    newton_steps: int
+    residual: float            # max |grad phi| at the end (rows normalised)
+    converged: bool
+
+
+#: columns per block of ``_gram``: small enough that OpenBLAS keeps each product on one
+#: thread (measured: at m >= 17 its threaded 20 x 20 000 product took 6-10 ms instead of
+#: 0.6 ms when the other core was busy)
+GRAM_BLOCK = 512
+#: each barrier level divides eps by this
+EPS_FACTOR = 0.1
+
+
+def _gram(A, B):
+    """A @ B.T for wide (m, n) A and B, in column blocks."""
+    out = A[:, :GRAM_BLOCK] @ B[:, :GRAM_BLOCK].T
+    for s in range(GRAM_BLOCK, A.shape[1], GRAM_BLOCK):
+        out += A[:, s:s + GRAM_BLOCK] @ B[:, s:s + GRAM_BLOCK].T
+    return out
+
+
+class _DualPoint:
+    """The dual at one lam: x(lam), y(lam), W(lam) and grad W(lam) = g~(x(lam)) - y(lam) - b,
+    the subproblem's constraint values (<= 0 where feasible).  x_j(lam) minimises the
+    Lagrangian over [alpha_j, beta_j]: where (p0 + lam P)_j / (U_j - x_j)^2 =
+    (q0 + lam Q)_j / (x_j - L_j)^2, clipped."""
+
+    def __init__(self, sub, lam):
+        self.lam = lam
+        self.pl = sub.p0 + lam @ sub.P
+        self.ql = sub.q0 + lam @ sub.Q
+        sp, sq = np.sqrt(self.pl), np.sqrt(self.ql)
+        self.x = np.clip((sp * sub.low + sq * sub.upp) / (sp + sq), sub.alpha, sub.beta)
+        self.uxinv = 1.0 / (sub.upp - self.x)
+        self.xlinv = 1.0 / (self.x - sub.low)
+        self.y = sub.y_of(lam)
+        self.grad = sub.P @ self.uxinv + sub.Q @ self.xlinv - self.y - sub.b
+        # the Lagrangian at (x(lam), y(lam)): f~ + c y + d y^2 / 2 + lam . grad
+        self.W = float(sub.p0 @ self.uxinv + sub.q0 @ self.xlinv
+                       + sub.c @ self.y + 0.5 * sub.d @ self.y ** 2 + lam @ self.grad)
+
+    def curvature(self, sub):
+        """-d^2 W / d lam^2 (m x m, positive semi-definite)."""
+        uxinv2, xlinv2 = self.uxinv ** 2, self.xlinv ** 2
+        hess_x = 2.0 * (self.pl * uxinv2 * self.uxinv + self.ql * xlinv2 * self.xlinv)
+        # x(lam) is clipped: only variables strictly inside [alpha, beta] move with lam
+        weight = ((self.x > sub.alpha) & (self.x < sub.beta)) / hess_x
+        G, GW = sub.work       # m x n buffers: fresh temporaries cost page faults
+        np.multiply(sub.P, uxinv2, out=G)
+        np.multiply(sub.Q, xlinv2, out=GW)
+        np.subtract(G, GW, out=G)          # G = dg~/dx at x(lam)
+        np.multiply(G, weight, out=GW)
+        A = _gram(GW, G)
+        A[np.diag_indices_from(A)] += (self.lam > sub.c) / sub.d
+        return A
+
+
+#: Armijo constant and the number of step halvings of the dual line search
+ARMIJO, HALVINGS = 1e-4, 40
+
+
+def solve_dual(sub: Subproblem, opts: MMAOptions, lam0=None) -> DualSolution:
+    """Maximise the concave dual W(lam) over lam >= 0 by a barrier method in the m
+    multipliers: phi(lam) = W(lam) + eps sum log lam, eps from 1 down to ``sub_tol`` by
+    factors of 10 (from a previous subproblem's lam: at ``sub_tol`` at once).  At each
+    level, damped Newton steps (lam kept positive; an ascent of phi or a smaller
+    residual) until |grad phi| <= 0.9 eps: every constraint of the normalised
+    subproblem within 0.9 eps of its central-path slack eps / lam_i (Svanberg's
+    subsolv rule).
+
+    The Newton matrix is m x m:  G_F diag(1/D_F) G_F^T + diag([lam > c] / d) + diag(s / lam),
+    with G = dg~/dx and D = d^2 L / dx^2 over the variables strictly inside
+    [alpha, beta] (x(lam) is clipped, so the others do not move with lam), and s
+    each constraint's slack (see below).  Falls back to a cold start when a warm
+    start does not converge."""
+    m = sub.b.size
+    if m == 0:
+        point = _DualPoint(sub, np.zeros(0))
+        return DualSolution(point.x, point.y, point.lam, 0, 0.0, True)
+    to_caller = sub.obj_scale / sub.row_scale      # multipliers in the caller's units
+    if lam0 is None:
+        lam, eps = np.ones(m), 1.0
+    else:
+        # the multipliers move little from one outer iteration to the next: start at the
+        # last barrier level (measured on the topology problem: 2-5 Newton steps against
+        # 13-17 from eps = 1 for the same x to 1e-10)
+        eps = opts.sub_tol
+        lam = np.maximum(lam0 / to_caller, eps)
+    point = _DualPoint(sub, lam)
+    steps, converged = 0, True
+    while True:
+        grad = point.grad + eps / point.lam
+        while np.abs(grad).max() > 0.9 * eps:
+            if steps >= opts.sub_max_iter:
+                converged = False
+                break
+            steps += 1
+            # In place of the barrier's curvature eps / lam^2: slack / lam, the primal-dual
+            # Newton matrix with mu = the constraint's slack, whose step sends a multiplier
+            # of a constraint with slack straight to its central value eps / slack (the pure
+            # barrier step moves it by at most a factor 2 or 10 per step: measured 8-10
+            # steps per barrier level); violated constraints keep a barrier term, which
+            # lets their multipliers grow by up to 100x per step
+            slack = np.maximum(-point.grad, 1e-2 * eps / point.lam)
+            A = point.curvature(sub)
+            A[np.diag_indices_from(A)] += slack / point.lam
+            direction = np.linalg.solve(A, grad)
+            shrink = -direction / point.lam
+            step = min(1.0, 0.99 / shrink.max()) if shrink.max() > 0 else 1.0
+            # accept an ascent of phi, or (where phi is too large for its change to show
+            # in double precision) a smaller residual
+            phi = point.W + eps * np.log(point.lam).sum()
+            ascent, norm = ARMIJO * float(grad @ direction), float(grad @ grad)
+            for _ in range(HALVINGS):
+                trial = _DualPoint(sub, point.lam + step * direction)
+                grad_t = trial.grad + eps / trial.lam
+                if trial.W + eps * np.log(trial.lam).sum() >= phi + step * ascent or \
+                        float(grad_t @ grad_t) < norm:
+                    break
+                step *= 0.5
+            else:
+                converged = False      # no progress left at this precision
+                break
+            point, grad = trial, grad_t
+        if eps <= opts.sub_tol or not converged:
+            break
+        eps = max(EPS_FACTOR * eps, opts.sub_tol)
+    if not converged and lam0 is not None:
+        cold = solve_dual(sub, opts)
+        cold.newton_steps += steps
+        return cold
+    return DualSolution(point.x, point.y * sub.row_scale, point.lam * to_caller, steps,
+                        float(np.abs(grad).max()), converged)
+
+
+def kkt_residual(x, df, g, dg, lam, xmin, xmax):
+    """Max-norm of the original problem's KKT conditions at x with multipliers lam:
+    the projected gradient of the Lagrangian on the box, lam_i g_i, and max(g, 0)."""
+    grad = df + (lam @ dg if g.size else 0.0)
+    stationarity = np.abs(x - np.clip(x - grad, xmin, xmax)).max()
+    if not g.size:
+        return float(stationarity)
+    return float(max(stationarity, np.abs(lam * g).max(), max(g.max(), 0.0)))
+
+
+@dataclass
+class MMAResult:
+    x: np.ndarray
+    f: float
+    g: np.ndarray
+    iterations: int            # subproblems solved (= evaluations after the start)
+    stopped: str | None        # the stopping test's reason, or None at the iteration limit
+    lam: np.ndarray
+    kkt: float
+    newton_steps: int          # dual Newton steps, all subproblems
+    dual_failures: int         # subproblems whose dual solve hit sub_max_iter
+    optimizer_s: float         # time in asymptotes, approximation and dual solves
+    dual_s: float              # of which the dual solves
+
+
+def minimize(evaluate, x0, xmin, xmax, max_iter, stop, opts: MMAOptions = MMAOptions(),
+             on_iteration=None):
+    """MMA from x0.  ``evaluate(x) -> (f, df, g, dg)``; ``stop(k, f, g, kkt) -> reason or
+    None`` is asked after every evaluation (k = 0 at x0); ``on_iteration()`` is called
+    before each subproblem (an interrupt check).  Returns an ``MMAResult``; the point
+    returned is the last one evaluated, with its f and g."""
+    xmin = np.broadcast_to(np.asarray(xmin, float), np.shape(x0)).copy()
+    xmax = np.broadcast_to(np.asarray(xmax, float), np.shape(x0)).copy()
+    x = np.clip(np.asarray(x0, float), xmin, xmax)
+    f, df, g, dg = evaluate(x)
+    m = g.size
+    lam = np.zeros(m)
+    kkt = kkt_residual(x, df, g, dg, lam, xmin, xmax)
+    x1 = x2 = low = upp = None
+    steps = failures = 0
+    opt_s = dual_s = 0.0
+    reason = stop(0, f, g, kkt)
+    k = 0
+    while reason is None and k < max_iter:
+        if on_iteration is not None:
+            on_iteration()
+        k += 1
+        t0 = time.perf_counter()
+        low, upp = asymptotes(k, x, x1, x2, low, upp, xmin, xmax, opts)
+        sub = approximate(x, df, g, dg, low, upp, xmin, xmax, opts)
+        t1 = time.perf_counter()
+        sol = solve_dual(sub, opts, lam0=lam if k > 1 else None)
+        t2 = time.perf_counter()
+        opt_s += t2 - t0
+        dual_s += t2 - t1
+        steps += sol.newton_steps
+        failures += not sol.converged
+        x2, x1, x, lam = x1, x, sol.x, sol.lam
+        f, df, g, dg = evaluate(x)
+        kkt = kkt_residual(x, df, g, dg, lam, xmin, xmax)
+        reason = stop(k, f, g, kkt)
+    return MMAResult(x, f, g, k, reason, lam, kkt, steps, failures, opt_s, dual_s)
