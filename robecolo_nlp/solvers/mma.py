@@ -210,6 +210,12 @@ class _DualPoint:
 ARMIJO, HALVINGS = 1e-4, 40
 
 
+def _step_to_boundary(lam, direction):
+    """The largest step <= 1 that keeps 1 % of every lam_i > 0."""
+    shrink = (-direction / lam).max()
+    return min(1.0, 0.99 / shrink) if shrink > 0 else 1.0
+
+
 def solve_dual(sub: Subproblem, opts: MMAOptions, lam0=None) -> DualSolution:
     """Maximise the concave dual W(lam) over lam >= 0 by a barrier method in the m
     multipliers: phi(lam) = W(lam) + eps sum log lam, eps from 1 down to ``sub_tol`` by
@@ -246,18 +252,24 @@ def solve_dual(sub: Subproblem, opts: MMAOptions, lam0=None) -> DualSolution:
                 converged = False
                 break
             steps += 1
-            # In place of the barrier's curvature eps / lam^2: slack / lam, the primal-dual
-            # Newton matrix with mu = the constraint's slack, whose step sends a multiplier
-            # of a constraint with slack straight to its central value eps / slack (the pure
-            # barrier step moves it by at most a factor 2 or 10 per step: measured 8-10
-            # steps per barrier level); violated constraints keep a barrier term, which
-            # lets their multipliers grow by up to 100x per step
-            slack = np.maximum(-point.grad, 1e-2 * eps / point.lam)
+            # Two Newton matrices on the same -d^2 W: with the barrier's curvature eps / lam^2
+            # replaced by slack / lam (the primal-dual matrix, mu = the constraint's slack),
+            # whose step sends a multiplier straight to its central value eps / slack (the
+            # pure barrier step moves one by at most 2x per step from below: measured 8-10
+            # steps per barrier level) and lets a violated constraint's grow 100x per step;
+            # and, where that step runs into lam = 0, the barrier's own curvature wherever
+            # it is larger, which is never too small (nearly equal constraint rows leave
+            # -d^2 W singular and the first step zig-zags: measured 129 steps)
             A = point.curvature(sub)
-            A[np.diag_indices_from(A)] += slack / point.lam
-            direction = np.linalg.solve(A, grad)
-            shrink = -direction / point.lam
-            step = min(1.0, 0.99 / shrink.max()) if shrink.max() > 0 else 1.0
+            diagonal = np.diag_indices_from(A)
+            A_pd = A.copy()
+            A_pd[diagonal] += np.maximum(-point.grad, 1e-2 * eps / point.lam) / point.lam
+            direction = np.linalg.solve(A_pd, grad)
+            step = _step_to_boundary(point.lam, direction)
+            if step < 0.5:
+                A[diagonal] += np.maximum(-point.grad, eps / point.lam) / point.lam
+                direction = np.linalg.solve(A, grad)
+                step = _step_to_boundary(point.lam, direction)
             # accept an ascent of phi, or (where phi is too large for its change to show
             # in double precision) a smaller residual
             phi = point.W + eps * np.log(point.lam).sum()
