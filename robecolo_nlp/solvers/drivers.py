@@ -357,9 +357,11 @@ class MMADriver(Driver):
             plugin=self.config.plugin, options_sent=sent,
             info={"timing_s": {"solve": solve_s, "nlp_callbacks": callback_s[0],
                                "optimizer": res.optimizer_s, "optimizer_dual": res.dual_s},
-                  "mma": {"newton_steps": res.newton_steps, "dual_failures": res.dual_failures,
-                          "kkt_residual": res.kkt, "max_g": float(np.max(res.g))
-                          if res.g.size else None}})
+                  "calls": {"evaluations": res.iterations + 1,
+                            "dual_newton_steps": res.newton_steps,
+                            "dual_failures": res.dual_failures},
+                  "mma": {"kkt_residual": res.kkt,
+                          "max_g": float(np.max(res.g)) if res.g.size else None}})
 
 
 class PyomoDriver(Driver):

@@ -68,21 +68,16 @@ class Subproblem:
     upp: np.ndarray
     alpha: np.ndarray
     beta: np.ndarray
-    p0: np.ndarray             # (n,) objective
+    p0: np.ndarray             # (n,) objective, divided by obj_scale
     q0: np.ndarray
-    P: np.ndarray              # (m, n) constraints
-    Q: np.ndarray
-    b: np.ndarray              # (m,) the constraints read  P/(U-x) + Q/(x-L) - y <= b
-    c: np.ndarray
+    P: np.ndarray              # (m, n) constraints, in the caller's units: row i is divided
+    Q: np.ndarray              #   by row_scale[i] where it is used (an m-vector operation)
+    b: np.ndarray              # (m,) the normalised constraints read
+                               #   (P/(U-x) + Q/(x-L)) / row_scale - y <= b
+    c: np.ndarray              # (m,) costs of the normalised y
     d: np.ndarray
-    row_scale: np.ndarray      # each constraint row is divided by this (y too) ...
-    obj_scale: float           # ... and the objective by this: multipliers are
-                               # lam_true = lam * obj_scale / row_scale
-    work: np.ndarray = None    # (2, m, n) scratch of the dual solve
-
-    def __post_init__(self):
-        if self.work is None:
-            self.work = np.empty((2,) + self.P.shape)
+    row_scale: np.ndarray      # (m,) the caller's multipliers are lam * obj_scale / row_scale
+    obj_scale: float
 
     def y_of(self, lam):
         return np.maximum(lam - self.c, 0.0) / self.d
@@ -90,11 +85,12 @@ class Subproblem:
     def constraints(self, x):
         """The normalised constraints' variable part: the subproblem asks
         constraints(x) - y <= b."""
-        return self.P @ (1.0 / (self.upp - x)) + self.Q @ (1.0 / (x - self.low))
+        return (_rows(self.P, 1.0 / (self.upp - x))
+                + _rows(self.Q, 1.0 / (x - self.low))) / self.row_scale
 
     def objective(self, x):
         """The normalised objective without its constant."""
-        return float(self.p0 @ (1.0 / (self.upp - x)) + self.q0 @ (1.0 / (x - self.low)))
+        return _dot(self.p0, 1.0 / (self.upp - x)) + _dot(self.q0, 1.0 / (x - self.low))
 
 
 def asymptotes(iteration, x, x1, x2, low, upp, xmin, xmax, opts: MMAOptions):
@@ -115,31 +111,36 @@ def approximate(x, df, g, dg, low, upp, xmin, xmax, opts: MMAOptions):
     width = np.maximum(xmax - xmin, 1e-5)
     alpha = np.maximum.reduce([low + ALBEFA * (x - low), x - opts.move * width, xmin])
     beta = np.minimum.reduce([upp - ALBEFA * (upp - x), x + opts.move * width, xmax])
-    ux2, xl2 = (upp - x) ** 2, (x - low) ** 2
+    ux, xl = upp - x, x - low
+    ux2, xl2 = ux * ux, xl * xl
     floor = RAA0 / width
 
     def coefficients(grad):
-        plus, minus = np.maximum(grad, 0.0), np.maximum(-grad, 0.0)
-        extra = 1e-3 * (plus + minus) + floor
-        return (plus + extra) * ux2, (minus + extra) * xl2
+        """p = (1.001 h+ + 0.001 h- + floor) (U - x)^2, q = (0.001 h+ + 1.001 h- + floor)
+        (x - L)^2, written 0.501 |h| + floor -+ h / 2: few passes over an (m, n) grad."""
+        base = np.abs(grad)
+        base *= 0.501
+        base += floor
+        half = 0.5 * grad
+        p = base + half
+        p *= ux2
+        base -= half
+        base *= xl2
+        return p, base
 
     p0, q0 = coefficients(df)
     P, Q = coefficients(dg)
-    uxinv, xlinv = 1.0 / (upp - x), 1.0 / (x - low)
+    uxinv, xlinv = 1.0 / ux, 1.0 / xl
     # Rows in units of their own size at x (the sum of their positive terms), the
     # objective too: the same subproblem (c and d follow, below), but the dual's
     # barrier and tolerances no longer depend on how the caller scaled f and g
     # (measured: a disconnected design gave constraint terms of 1e11 and the unscaled
     # dual stalled)
-    obj_scale = float(p0 @ uxinv + q0 @ xlinv)
-    row_scale = P @ uxinv + Q @ xlinv
-    p0, q0 = p0 / obj_scale, q0 / obj_scale
-    P /= row_scale[:, None]
-    Q /= row_scale[:, None]
-    b = 1.0 - g / row_scale
-    return Subproblem(low, upp, alpha, beta, p0, q0, P, Q, b,
-                      opts.c * row_scale / obj_scale, opts.d * row_scale ** 2 / obj_scale,
-                      row_scale, obj_scale)
+    obj_scale = _dot(p0, uxinv) + _dot(q0, xlinv)
+    row_scale = _rows(P, uxinv) + _rows(Q, xlinv)
+    return Subproblem(low, upp, alpha, beta, p0 / obj_scale, q0 / obj_scale, P, Q,
+                      1.0 - g / row_scale, opts.c * row_scale / obj_scale,
+                      opts.d * row_scale ** 2 / obj_scale, row_scale, obj_scale)
 
 
 @dataclass
@@ -154,20 +155,43 @@ class DualSolution:
     converged: bool
 
 
-#: columns per block of ``_gram``: small enough that OpenBLAS keeps each product on one
-#: thread (measured: at m >= 17 its threaded 20 x 20 000 product took 6-10 ms instead of
-#: 0.6 ms when the other core was busy)
-GRAM_BLOCK = 512
-#: each barrier level divides eps by this
-EPS_FACTOR = 0.1
+# Products over the n variables.  OpenBLAS runs a dot product of more than 10 000
+# elements, and larger matrix-vector and matrix products, on several threads; with the
+# other core busy, a threaded call waits for a scheduler slice (measured, n = 19 747:
+# 7-8 ms for one dot product or one 24 x n matrix-vector product, against 0.01 and
+# 0.2 ms single-threaded), so these use einsum's own loops, and the m x m Gram matrix
+# is summed over column blocks small enough for OpenBLAS to keep on one thread.
+
+def _rows(M, v):
+    """M @ v for (m, n) M and (n,) v."""
+    return np.einsum("ij,j->i", M, v)
+
+
+def _combine(lam, M):
+    """lam @ M for (m,) lam and (m, n) M."""
+    return np.einsum("i,ij->j", lam, M)
+
+
+def _dot(a, b):
+    return float(np.einsum("i,i->", a, b))
+
+
+#: OpenBLAS keeps a product of m x k by k x m on one thread while m m k < 2^18 (its
+#: 65 536 x GEMM_MULTITHREAD_THRESHOLD, 4 by default)
+GRAM_FLOPS = 2 ** 18 - 1
 
 
 def _gram(A, B):
     """A @ B.T for wide (m, n) A and B, in column blocks."""
-    out = A[:, :GRAM_BLOCK] @ B[:, :GRAM_BLOCK].T
-    for s in range(GRAM_BLOCK, A.shape[1], GRAM_BLOCK):
-        out += A[:, s:s + GRAM_BLOCK] @ B[:, s:s + GRAM_BLOCK].T
+    block = max(16, GRAM_FLOPS // A.shape[0] ** 2)
+    out = A[:, :block] @ B[:, :block].T
+    for s in range(block, A.shape[1], block):
+        out += A[:, s:s + block] @ B[:, s:s + block].T
     return out
+
+
+#: each barrier level divides eps by this
+EPS_FACTOR = 0.1
 
 
 class _DualPoint:
@@ -178,30 +202,31 @@ class _DualPoint:
 
     def __init__(self, sub, lam):
         self.lam = lam
-        self.pl = sub.p0 + lam @ sub.P
-        self.ql = sub.q0 + lam @ sub.Q
+        per_row = lam / sub.row_scale
+        self.pl = sub.p0 + _combine(per_row, sub.P)
+        self.ql = sub.q0 + _combine(per_row, sub.Q)
         sp, sq = np.sqrt(self.pl), np.sqrt(self.ql)
         self.x = np.clip((sp * sub.low + sq * sub.upp) / (sp + sq), sub.alpha, sub.beta)
         self.uxinv = 1.0 / (sub.upp - self.x)
         self.xlinv = 1.0 / (self.x - sub.low)
         self.y = sub.y_of(lam)
-        self.grad = sub.P @ self.uxinv + sub.Q @ self.xlinv - self.y - sub.b
+        self.grad = (_rows(sub.P, self.uxinv) + _rows(sub.Q, self.xlinv)) / sub.row_scale \
+            - self.y - sub.b
         # the Lagrangian at (x(lam), y(lam)): f~ + c y + d y^2 / 2 + lam . grad
-        self.W = float(sub.p0 @ self.uxinv + sub.q0 @ self.xlinv
-                       + sub.c @ self.y + 0.5 * sub.d @ self.y ** 2 + lam @ self.grad)
+        self.W = (_dot(sub.p0, self.uxinv) + _dot(sub.q0, self.xlinv)
+                  + float(sub.c @ self.y + 0.5 * sub.d @ self.y ** 2 + lam @ self.grad))
 
     def curvature(self, sub):
         """-d^2 W / d lam^2 (m x m, positive semi-definite)."""
-        uxinv2, xlinv2 = self.uxinv ** 2, self.xlinv ** 2
-        hess_x = 2.0 * (self.pl * uxinv2 * self.uxinv + self.ql * xlinv2 * self.xlinv)
         # x(lam) is clipped: only variables strictly inside [alpha, beta] move with lam
-        weight = ((self.x > sub.alpha) & (self.x < sub.beta)) / hess_x
-        G, GW = sub.work       # m x n buffers: fresh temporaries cost page faults
-        np.multiply(sub.P, uxinv2, out=G)
-        np.multiply(sub.Q, xlinv2, out=GW)
-        np.subtract(G, GW, out=G)          # G = dg~/dx at x(lam)
-        np.multiply(G, weight, out=GW)
-        A = _gram(GW, G)
+        # (measured at 1 mm: 2-4 % of them, most sit at a move limit or a bound)
+        inside = np.flatnonzero((self.x > sub.alpha) & (self.x < sub.beta))
+        uxinv, xlinv = self.uxinv[inside], self.xlinv[inside]
+        uxinv2, xlinv2 = uxinv * uxinv, xlinv * xlinv
+        hess_x = 2.0 * (self.pl[inside] * uxinv2 * uxinv + self.ql[inside] * xlinv2 * xlinv)
+        G = sub.P[:, inside] * uxinv2 - sub.Q[:, inside] * xlinv2     # dg~/dx at x(lam)
+        G /= sub.row_scale[:, None]
+        A = _gram(G / hess_x, G)
         A[np.diag_indices_from(A)] += (self.lam > sub.c) / sub.d
         return A
 
@@ -299,7 +324,7 @@ def solve_dual(sub: Subproblem, opts: MMAOptions, lam0=None) -> DualSolution:
 def kkt_residual(x, df, g, dg, lam, xmin, xmax):
     """Max-norm of the original problem's KKT conditions at x with multipliers lam:
     the projected gradient of the Lagrangian on the box, lam_i g_i, and max(g, 0)."""
-    grad = df + (lam @ dg if g.size else 0.0)
+    grad = df + (_combine(lam, dg) if g.size else 0.0)
     stationarity = np.abs(x - np.clip(x - grad, xmin, xmax)).max()
     if not g.size:
         return float(stationarity)

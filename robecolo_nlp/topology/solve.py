@@ -92,7 +92,7 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     history, total_iter, total_evals = [], 0, 0
     fe0 = dict(model.fe.stats)
     profile = Profile()
-    solver_time = {}
+    solver_time, solver_calls = {}, {}
     status, ok, sent = "not run", False, {}
     lam = None if warm is None or warm["lam_g"] is None else {
         "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"],
@@ -135,6 +135,8 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
                 lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
             for key, value in out.info.get("timing_s", {}).items():
                 solver_time[key] = solver_time.get(key, 0.0) + value
+            for key, value in out.info.get("calls", {}).items():
+                solver_calls[key] = solver_calls.get(key, 0) + value
             gmax = float(np.max(nlp.constraints(x)[0])) / g_scale
             total_iter += stage_iterations
             total_evals += nlp.evaluations
@@ -186,7 +188,8 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
               "wall_s": wall, "factorisations": fe["factorisations"],
               "source": solver_config.source, "options": driver.options, "options_sent": sent,
               "casadi_version": ca.__version__, "linear_solver": model.fe.linear_solver,
-              "profile": _profile(fe, profile, solver_time, wall, total_iter)}
+              "profile": {**_profile(fe, profile, solver_time, wall, total_iter),
+                          "solver_call_counts": solver_calls}}
     if target.kind == "probability":
         solver["profile"]["probability_constraint"] = dict(target.stats)
     result = build_result(spec, lengths, model, robot, k, x, b_last, comp, critical, grid,

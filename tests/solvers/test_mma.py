@@ -191,6 +191,8 @@ def test_the_cantilever_beam_reaches_svanberg_optimum(start):
     assert np.allclose(out.x, [6.016, 5.309, 4.494, 3.502, 2.153], atol=2e-3)
     # one evaluation per iteration, plus the start
     assert len(num.points) == out.iterations + 1 and out.iterations < 40
+    assert out.info["calls"]["evaluations"] == len(num.points)
+    assert out.info["calls"]["dual_failures"] == 0
     assert set(out.info["timing_s"]) >= {"solve", "nlp_callbacks", "optimizer"}
     assert out.info["timing_s"]["optimizer"] <= out.info["timing_s"]["solve"]
     assert out.options_sent["mma"]["max_iter"] == 100
