@@ -117,6 +117,7 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
                                stop_rule=stop_rule, warm=start,
                                defaults=WARM_START if start else None)
             check_interrupt()
+            _add_solver_time(out, solver_time, solver_calls)
             stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
             if not last and not out.success and cap < t.max_iter_per_stage and \
                     float(np.max(nlp.constraints(np.clip(out.x, 0, 1))[0])) / g_scale > \
@@ -124,6 +125,7 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
                 # never sharpen an infeasible design: finish this stage first
                 out = driver.solve(nlp.as_problem(t.hessian), np.clip(out.x, 0.0, 1.0),
                                    max_iter=t.max_iter_per_stage - cap, stop_rule=stop_rule)
+                _add_solver_time(out, solver_time, solver_calls)
                 stage_iterations += out.iterations
                 stage_wall += out.wall_s
                 calls.append(out.iterations)
@@ -133,10 +135,6 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
             status, ok, sent = out.status, out.success, out.options_sent
             if out.lam_g is not None:
                 lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
-            for key, value in out.info.get("timing_s", {}).items():
-                solver_time[key] = solver_time.get(key, 0.0) + value
-            for key, value in out.info.get("calls", {}).items():
-                solver_calls[key] = solver_calls.get(key, 0) + value
             gmax = float(np.max(nlp.constraints(x)[0])) / g_scale
             total_iter += stage_iterations
             total_evals += nlp.evaluations
@@ -204,6 +202,15 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     verification["part_satisfied"] = section["satisfied"]
     solver["success"] = bool(solver["success"] and section["satisfied"])
     return result
+
+
+def _add_solver_time(out, solver_time, solver_calls):
+    """Sum one driver call's timers and call counts into the solve's (a stage that ends
+    infeasible is finished by a second call: both count)."""
+    for key, value in out.info.get("timing_s", {}).items():
+        solver_time[key] = solver_time.get(key, 0.0) + value
+    for key, value in out.info.get("calls", {}).items():
+        solver_calls[key] = solver_calls.get(key, 0) + value
 
 
 def _warm_multipliers(lam, critical):
