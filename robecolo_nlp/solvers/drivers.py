@@ -293,7 +293,9 @@ class MMADriver(Driver):
     iterations), each field overridable by the file (``rel_change``, ``window``,
     ``feas_tol``); optionally a KKT residual test (``kkt_tol``); the iteration limit
     ``max_iter`` (outer iterations: evaluations after the start point).  The
-    iteration limit and an infeasible end are failures."""
+    iteration limit and an infeasible end are failures.  Without a StopRule from the
+    problem, only ``rel_change`` or ``kkt_tol`` in the file can stop it before the limit.
+    ``warm`` (IPOPT's multipliers) is not used: each call starts a new MMA sequence."""
 
     backend = "mma"
 

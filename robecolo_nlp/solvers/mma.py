@@ -48,7 +48,9 @@ ASY_MIN, ASY_MAX = 0.01, 10.0
 
 @dataclass(frozen=True)
 class MMAOptions:
-    """The method's parameters (defaults: Svanberg's, except ``move``; see config.MMA_OPTIONS)."""
+    """The method's parameters: Svanberg's mmasub.m values for the asymptotes, c, d and
+    the final barrier parameter; a move limit of half the box.  The shipped solver file
+    sets its own (solvers_config/mma_numpy.toml; ranges: config.MMA_OPTIONS)."""
 
     move: float = 0.5          # move limit, in box widths
     asy_init: float = 0.5      # first asymptote distance, in box widths
