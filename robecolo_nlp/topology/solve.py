@@ -112,7 +112,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     history, total_iter, total_evals = [], 0, 0
     fe0 = dict(model.fe.stats)
     profile = Profile()
-    solver_time = {}
+    solver_time, solver_calls = {}, {}
     status, ok, sent = "not run", False, {}
     lam = None if warm is None or warm["lam_g"] is None else {
         "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"],
@@ -140,6 +140,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             out = driver.solve(nlp.as_problem(t.hessian, t.formulation), x, max_iter=cap,
                                stop_rule=stop_rule, warm=start, defaults=defaults)
             check_interrupt()
+            _add_solver_time(out, solver_time, solver_calls)
             stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
             if not last and not out.success and cap < t.max_iter_per_stage and \
                     float(np.max(nlp.constraints(np.clip(out.x, 0, 1))[0])) / g_scale > \
@@ -149,6 +150,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                                    np.clip(out.x, 0.0, 1.0), max_iter=t.max_iter_per_stage - cap,
                                    stop_rule=stop_rule,
                                    defaults=merged(filter_limit, PRIMAL_WARM_START))
+                _add_solver_time(out, solver_time, solver_calls)
                 stage_iterations += out.iterations
                 stage_wall += out.wall_s
                 calls.append(out.iterations)
@@ -158,8 +160,6 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             status, ok, sent = out.status, out.success, out.options_sent
             if out.lam_g is not None:
                 lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
-            for key, value in out.info.get("timing_s", {}).items():
-                solver_time[key] = solver_time.get(key, 0.0) + value
             gmax = float(np.max(nlp.constraints(x)[0])) / g_scale
             total_iter += stage_iterations
             total_evals += nlp.evaluations
@@ -211,7 +211,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
               "wall_s": wall, "factorisations": fe["factorisations"],
               "source": solver_config.source, "options": driver.options, "options_sent": sent,
               "casadi_version": ca.__version__, "linear_solver": model.fe.linear_solver,
-              "profile": _profile(fe, profile, solver_time, wall, total_iter)}
+              "profile": {**_profile(fe, profile, solver_time, wall, total_iter),
+                          "solver_call_counts": solver_calls}}
     if target.kind == "probability":
         solver["profile"]["probability_constraint"] = dict(target.stats)
     result = build_result(spec, lengths, model, robot, k, x, b_last, comp, critical, grid,
@@ -226,6 +227,15 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     verification["part_satisfied"] = section["satisfied"]
     solver["success"] = bool(solver["success"] and section["satisfied"])
     return result
+
+
+def _add_solver_time(out, solver_time, solver_calls):
+    """Sum one driver call's timers and call counts into the solve's (a stage that ends
+    infeasible is finished by a second call: both count)."""
+    for key, value in out.info.get("timing_s", {}).items():
+        solver_time[key] = solver_time.get(key, 0.0) + value
+    for key, value in out.info.get("calls", {}).items():
+        solver_calls[key] = solver_calls.get(key, 0) + value
 
 
 def _warm_multipliers(lam, critical):
@@ -250,6 +260,8 @@ def _profile(fe, profile, solver_time, wall, iterations):
         "solver_callbacks_s": callbacks,
         "solver_construction_s": solver_time.get("construct", 0.0),
         "solver_own_s": max(solver_time.get("solve", 0.0) - callbacks, 0.0),
+        # a solver that times its own parts (solvers/mma.py: the whole step, the dual solves)
+        **{f"{key}_s": value for key, value in solver_time.items() if key.startswith("optimizer")},
         "solver_calls_s": {k[4:] if k.startswith("nlp_") else k: v
                            for k, v in solver_time.items()
                            if k.startswith("nlp_") or k == "callback_fun"},
