@@ -146,7 +146,9 @@ def parse_solver_config(data, source=""):
 
 
 NLOPT_OPTIONS = {"maxeval": int, "ftol_rel": float, "xtol_rel": float, "ftol_abs": float,
-                 "maxtime": float, "inner_maxeval": float, "verbosity": float}
+                 "maxtime": float, "inner_maxeval": float, "verbosity": float,
+                 # MMA / CCSAQ's dual subproblem (NLopt's set_param names)
+                 "dual_ftol_rel": float, "dual_xtol_rel": float, "dual_maxeval": float}
 
 
 #: [options.mma] of our MMA (solvers/mma.py, MMADriver): name -> (kind, lowest, highest,

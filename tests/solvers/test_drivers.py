@@ -86,6 +86,7 @@ def test_nlopt_outcome_has_the_same_fields(topology_coarse, paper_lengths):
     res = solve_topology(s, paper_lengths, 3.0, load_solver_config("mma.toml"), model=model,
                          rho0=solved[3.0].rho, log=lambda *a: None)
     assert set(solved[3.0].solver) == set(res.solver)
-    assert res.solver["options"] == {"nlopt": {"ftol_rel": 1e-3, "xtol_rel": 1e-4}}
+    assert res.solver["options"] == {"nlopt": {"ftol_rel": 1e-3, "xtol_rel": 1e-4,
+                                               "dual_ftol_rel": 1e-10}}
     assert res.solver["options_sent"]["nlopt"]["maxeval"] == s.topology.max_iter_per_stage
     assert np.isfinite(res.zz1R_kgm2)

@@ -12,10 +12,12 @@ from robecolo_nlp.topology.solve import solve_topology
 from robecolo_nlp.topology.targets import KTarget
 
 # produced by this code at 4 mm (robust formulation, 9.4 mm features, the filter seeing the
-# outside as void, beta 1..16, 24, 32..90 with feasible starts from beta 45, NLopt MMA, CHOLMOD;
-# with the normalised filter and no beta = 24 stage: 0.008202, 0.008255, 0.008362); the optimum
-# is flat, so the tolerances are those of the stopping rule
-REGRESSION = {2.0: 0.008276, 3.0: 0.008571, 5.0: 0.008587}
+# outside as void, beta 1..16, 24, 32..90 with feasible starts from beta 45, NLopt MMA with
+# dual_ftol_rel = 1e-10, CHOLMOD; with NLopt's default dual tolerance: 0.008276, 0.008571,
+# 0.008587; with the normalised filter and no beta = 24 stage: 0.008202, 0.008255, 0.008362);
+# cold starts at 4 mm land in different local optima, so the tolerances are those of the
+# stopping rule
+REGRESSION = {2.0: 0.008459, 3.0: 0.008643, 5.0: 0.009109}
 
 
 @pytest.fixture(scope="module")
@@ -158,7 +160,8 @@ def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
     assert res.history[-1]["max_g"] <= s.topology.constraint_margin
     # the filter limit kept every stage near feasible: no stage ended far infeasible
     assert max(h["max_g"] for h in res.history) < 0.05, [h["max_g"] for h in res.history]
-    # measured with the void filter boundary: 0.009267 against MMA's cold 0.008571 (+8 %);
+    # measured with the void filter boundary: 0.009267 against MMA's cold 0.008571 (+8 %; MMA
+    # with the looser dual tolerance: 0.008643);
     # with the renormalised filter IPOPT was within 5 % of MMA
     assert res.zz1_kgm2 <= 1.10 * REGRESSION[3.0]
     assert res.solver["options_sent"]["ipopt"]["theta_max_fact"] == pytest.approx(
