@@ -66,7 +66,11 @@ def main():
         try:
             _, sweep = solve_k_values(spec, PAPER, ks, cfg, log=lambda *a: None, model=model)
             for res in sweep:
-                label = f"k = {res.k:g}" + (" (cold)" if res is sweep[0] else " (warm)")
+                how = res.extra.get("sweep", {})
+                label = f"k = {res.k:g}" + (
+                    f" (monotone re-solve from {how.get('warm_from')})"
+                    if how.get("pass") == "monotone" else
+                    " (cold)" if res is sweep[0] else " (warm)")
                 print(row(name, label, res, factor_solve_time(model, res.rho_physical)),
                       flush=True)
         except SolveError as exc:
