@@ -12,7 +12,7 @@ always wins — and the outcome records the options exactly as sent.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -53,6 +53,19 @@ class StopRule:
     window: int
     feas_tol: float
     g_scale: float = 1.0
+
+    def feasible(self, g):
+        """max g / g_scale <= feas_tol (no rows: feasible)."""
+        g = np.asarray(g, float).ravel()
+        return g.size == 0 or float(np.max(g)) / self.g_scale <= self.feas_tol
+
+    def stagnant(self, objectives):
+        """The last f moved by at most rel_change (relative) from the one ``window``
+        iterations before it."""
+        if len(objectives) <= self.window:
+            return False
+        f = objectives[-1]
+        return abs(objectives[-1 - self.window] - f) <= self.rel_change * abs(f)
 
 
 @dataclass
@@ -137,18 +150,14 @@ class StagnationStop(ca.Callback):
         if interrupt_requested():   # stop IPOPT cleanly; the driver re-raises
             return [1]
         r = self.rule
-        f = float(arg[1])
-        g = np.asarray(arg[2]).ravel()
-        self.objectives.append(f)
+        self.objectives.append(float(arg[1]))
         if self.max_g is not None:
             feasible = self.max_g(np.asarray(arg[0]).ravel()) <= r.feas_tol
         else:
-            feasible = g.size == 0 or np.max(g) / r.g_scale <= r.feas_tol
-        if feasible and len(self.objectives) > r.window:
-            old = self.objectives[-1 - r.window]
-            if abs(old - f) <= r.rel_change * abs(f):
-                self.stopped = True
-                return [1]
+            feasible = r.feasible(arg[2])
+        if feasible and r.stagnant(self.objectives):
+            self.stopped = True
+            return [1]
         return [0]
 
 
@@ -287,8 +296,7 @@ class NloptDriver(Driver):
         names = {getattr(nlopt, k): k for k in self.NAMES if hasattr(nlopt, k)}
         # NLopt's stopping tests know nothing of feasibility: an infeasible end is a failure
         g_end, _ = num.constraints(x)
-        feasible = stop_rule is None or g_end.size == 0 or \
-            float(np.max(g_end)) / stop_rule.g_scale <= stop_rule.feas_tol
+        feasible = stop_rule is None or stop_rule.feasible(g_end)
         return SolveOutcome(
             x=np.asarray(x), status=names.get(code, str(code)) + ("" if feasible else
                                                                   " (infeasible)"),
@@ -324,9 +332,9 @@ class MMADriver(Driver):
                                                      defaults or {}))
         opts = sent.get("mma", {})
         rule = stop_rule or StopRule(rel_change=0.0, window=10, feas_tol=1e-6)
-        rel_change = float(opts.get("rel_change", rule.rel_change))
-        window = int(opts.get("window", rule.window))
-        feas_tol = float(opts.get("feas_tol", rule.feas_tol))
+        rule = replace(rule, rel_change=float(opts.get("rel_change", rule.rel_change)),
+                       window=int(opts.get("window", rule.window)),
+                       feas_tol=float(opts.get("feas_tol", rule.feas_tol)))
         kkt_tol = float(opts.get("kkt_tol", 0.0))
         method = mma.MMAOptions(**{k: v for k, v in opts.items()
                                    if k in mma.MMAOptions.__dataclass_fields__})
@@ -347,12 +355,11 @@ class MMADriver(Driver):
             if not (np.isfinite(f) and np.all(np.isfinite(g))):
                 return "Invalid_Number_Detected"
             objectives.append(f)
-            if g.size and float(np.max(g)) / rule.g_scale > feas_tol:
+            if not rule.feasible(g):
                 return None
             if kkt_tol > 0 and kkt <= kkt_tol:
                 return "KKT_Tolerance_Reached"
-            if rel_change > 0 and len(objectives) > window and \
-                    abs(objectives[-1 - window] - f) <= rel_change * abs(f):
+            if rule.rel_change > 0 and rule.stagnant(objectives):
                 return "Stagnation_Stop"
             return None
 
@@ -361,7 +368,7 @@ class MMADriver(Driver):
                            int(opts.get("max_iter", 1000)), stop, method,
                            on_iteration=check_interrupt)
         solve_s = time.perf_counter() - t0
-        feasible = res.g.size == 0 or float(np.max(res.g)) / rule.g_scale <= feas_tol
+        feasible = rule.feasible(res.g)
         if res.stopped is None:
             status = "Maximum_Iterations_Exceeded" + (" (feasible)" if feasible
                                                        else " (infeasible)")

@@ -106,6 +106,10 @@ class TopologyNLP:
         self._ensure(x)
         return self._g, self._dg
 
+    def max_g(self, x):
+        """max g(x) / g_scale: the stopping rule's and the stage's feasibility measure."""
+        return float(np.max(self.constraints(x)[0])) / self.g_scale
+
     def compliance_at(self, x):
         """(cxx, cxy, cyy) of the eroded design at x (unit modulus)."""
         self._ensure(x)
@@ -124,12 +128,24 @@ class TopologyNLP:
         """
         t0 = time.perf_counter()
         self._ensure(x)
-        h = abs(float(lam_f)) * np.abs(self._df)
-        if self.m:
-            h = h + np.abs(np.asarray(lam_g, float)) @ np.abs(self._dg)
-        h = (2.0 / self.asymptote) * h + 1e-12 * (np.abs(self._df).max() + 1.0)
+        h = self.mma_curvature(lam_f, lam_g, self._dg if self.m else None)
         self.profile.add("hessian", time.perf_counter() - t0)
         return h
+
+    def mma_curvature(self, lam_f, lam_rows, d_rows):
+        """(2 / s) (|lam_f| |df/dx| + |lam_rows| @ |d_rows|), plus a tiny floor that keeps
+        it positive definite: the diagonal of both IPOPT forms (``d_rows``: dg/dx here,
+        d(C/c_ref)/dx in the lifted form; None when there are no rows)."""
+        h = abs(float(lam_f)) * np.abs(self._df)
+        if d_rows is not None:
+            h = h + np.abs(np.asarray(lam_rows, float)) @ np.abs(d_rows)
+        return (2.0 / self.asymptote) * h + 1e-12 * (np.abs(self._df).max() + 1.0)
+
+    def objective_callback(self):
+        """f(x) as a CasADi Callback with its exact gradient (both IPOPT forms)."""
+        return NumericFunction("zz1_dilated", self.model.n_design, 1,
+                               lambda x: [self.objective(x)[0]],
+                               lambda x: self.objective(x)[1][None, :])
 
     def as_problem(self, hessian="diagonal", formulation="direct"):
         """The NLP in the forms the drivers read: CasADi Callbacks (exact Jacobians,
@@ -139,8 +155,7 @@ class TopologyNLP:
         if formulation == "lifted" and hessian == "diagonal" and self.m:
             return LiftedCompliance(self).problem()
         n = self.model.n_design
-        f_cb = NumericFunction("zz1_dilated", n, 1, lambda x: [self.objective(x)[0]],
-                               lambda x: self.objective(x)[1][None, :])
+        f_cb = self.objective_callback()
         g_cb = NumericFunction("g_eroded", n, self.m, lambda x: self.constraints(x)[0],
                                lambda x: self.constraints(x)[1])
         x = ca.MX.sym("rho", n)
@@ -149,7 +164,7 @@ class TopologyNLP:
                           numeric=self)
         keep = [f_cb, g_cb]
         if hessian == "diagonal":
-            hess = DiagonalHessian(self)
+            hess = HessianCallback(n, self.m, ca.Sparsity.diag(n), self.hessian_diagonal)
             problem.casadi_options = {"hess_lag": hess}
             problem.solver_defaults = {"casadi": {"ipopt": {"hessian_approximation": "exact"}}}
             keep.append(hess)
@@ -219,14 +234,14 @@ class NumericFunction(ca.Callback):
         return self._jacobian
 
 
-class DiagonalHessian(ca.Callback):
-    """IPOPT's ``hess_lag`` (x, p, lam_f, lam_g) -> triu(H): the NLP's diagonal approximation."""
+class HessianCallback(ca.Callback):
+    """IPOPT's ``hess_lag`` (x, p, lam_f, lam_g) -> triu(H) with a fixed sparsity
+    ``pattern``: ``evaluate(x, lam_f, lam_g)`` gives its nonzeros (the diagonal of
+    ``TopologyNLP.hessian_diagonal``, or ``LiftedCompliance.hessian``)."""
 
-    def __init__(self, nlp: TopologyNLP):
+    def __init__(self, nx, ng, pattern, evaluate):
         ca.Callback.__init__(self)
-        self.nlp = nlp
-        self.n = nlp.model.n_design
-        self.pattern = ca.Sparsity.diag(self.n)
+        self.nx, self.ng, self.pattern, self.evaluate = nx, ng, pattern, evaluate
         self.construct("hess_lag", {"enable_fd": False})
 
     def get_n_in(self):
@@ -242,16 +257,15 @@ class DiagonalHessian(ca.Callback):
         return "triu_hess_gamma_x_x"
 
     def get_sparsity_in(self, i):
-        return (ca.Sparsity.dense(self.n, 1), ca.Sparsity(0, 1), ca.Sparsity.dense(1, 1),
-                ca.Sparsity.dense(self.nlp.m, 1))[i]
+        return (ca.Sparsity.dense(self.nx, 1), ca.Sparsity(0, 1), ca.Sparsity.dense(1, 1),
+                ca.Sparsity.dense(self.ng, 1))[i]
 
     def get_sparsity_out(self, i):
         return self.pattern
 
     def eval(self, arg):
         check_interrupt()
-        h = self.nlp.hessian_diagonal(np.asarray(arg[0]).ravel(), float(arg[2]),
-                                      np.asarray(arg[3]).ravel())
+        h = self.evaluate(np.asarray(arg[0]).ravel(), float(arg[2]), np.asarray(arg[3]).ravel())
         return [ca.DM(self.pattern, h.tolist())]
 
 
@@ -263,9 +277,9 @@ class Lift:
     of the design problem (the stopping rule's feasibility); ``bounds``: lbx, ubx, lbg,
     ubg of the lifted form."""
 
-    def __init__(self, n, start, max_g, extra=3):
+    def __init__(self, n, start, max_g, bounds, extra=3):
         self.n, self.extra, self.start, self.max_g = n, extra, start, max_g
-        self.bounds = {}
+        self.bounds = bounds
 
     def design(self, z):
         return np.asarray(z).ravel()[:self.n]
@@ -351,8 +365,7 @@ violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
         x, s = z[:self.n], z[self.n:]
         nlp._ensure(x)
         nu, lam = np.asarray(lam_g[:3], float), np.asarray(lam_g[3:], float)
-        hx = abs(float(lam_f)) * np.abs(nlp._df) + np.abs(nu) @ np.abs(self.dc(x))
-        hx = (2.0 / nlp.asymptote) * hx + 1e-12 * (np.abs(nlp._df).max() + 1.0)
+        hx = nlp.mma_curvature(lam_f, nu, self.dc(x))
         Hs = self.s_hessian(s, lam)
         nlp.profile.add("hessian", time.perf_counter() - t0)
         return np.concatenate([hx, Hs[self.TRIU]])
@@ -371,8 +384,7 @@ violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
 
     def problem(self):
         nlp, n, m = self.nlp, self.n, self.m
-        f_cb = NumericFunction("zz1_dilated", n, 1, lambda x: [nlp.objective(x)[0]],
-                               lambda x: nlp.objective(x)[1][None, :])
+        f_cb = nlp.objective_callback()
         c_cb = NumericFunction("c_eroded", n, 3, self.C, self.dc)
         g_cb = NumericFunction("g_of_c", 3, m, lambda s: self.G(s)[0], lambda s: self.G(s)[1])
         x, s = ca.MX.sym("rho", n), ca.MX.sym("s", 3)
@@ -382,51 +394,15 @@ violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
                           np.zeros(m), casadi={"x": ca.vertcat(x, s), "f": f_cb(x),
                                                "g": ca.vertcat(c_cb(x) - self.w * s, g_cb(s))},
                           numeric=nlp)
-        hess = LiftedHessian(self)
+        hess = HessianCallback(n + 3, 3 + m, ca.diagcat(ca.Sparsity.diag(n),
+                                                        ca.Sparsity.upper(3)), self.hessian)
         problem.casadi_options = {"hess_lag": hess}
         problem.solver_defaults = {"casadi": {"ipopt": {"hessian_approximation": "exact"}}}
-        problem.lift = Lift(n, self.start, lambda z: float(np.max(
-            nlp.constraints(np.asarray(z).ravel()[:n])[0])) / nlp.g_scale)
         inf = np.full(3, np.inf)
-        problem.lift.bounds = {"lbx": np.concatenate([np.zeros(n), -inf]),
-                               "ubx": np.concatenate([np.ones(n), inf]),
-                               "lbg": np.concatenate([np.zeros(3), np.full(m, -np.inf)]),
-                               "ubg": np.zeros(3 + m)}
+        problem.lift = Lift(n, self.start, lambda z: nlp.max_g(np.asarray(z).ravel()[:n]),
+                            {"lbx": np.concatenate([np.zeros(n), -inf]),
+                             "ubx": np.concatenate([np.ones(n), inf]),
+                             "lbg": np.concatenate([np.zeros(3), np.full(m, -np.inf)]),
+                             "ubg": np.zeros(3 + m)})
         problem.keep_alive = [f_cb, c_cb, g_cb, hess]
         return problem
-
-
-class LiftedHessian(ca.Callback):
-    """``hess_lag`` (z, p, lam_f, lam_g) -> triu(H) of ``LiftedCompliance``."""
-
-    def __init__(self, lifted: LiftedCompliance):
-        ca.Callback.__init__(self)
-        self.lifted = lifted
-        self.n, self.ng = lifted.n + 3, 3 + lifted.m
-        self.pattern = ca.diagcat(ca.Sparsity.diag(lifted.n), ca.Sparsity.upper(3))
-        self.construct("hess_lag", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 4
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ("x", "p", "lam_f", "lam_g")[i]
-
-    def get_name_out(self, i):
-        return "triu_hess_gamma_x_x"
-
-    def get_sparsity_in(self, i):
-        return (ca.Sparsity.dense(self.n, 1), ca.Sparsity(0, 1), ca.Sparsity.dense(1, 1),
-                ca.Sparsity.dense(self.ng, 1))[i]
-
-    def get_sparsity_out(self, i):
-        return self.pattern
-
-    def eval(self, arg):
-        check_interrupt()
-        h = self.lifted.hessian(np.asarray(arg[0]).ravel(), float(arg[2]),
-                                np.asarray(arg[3]).ravel())
-        return [ca.DM(self.pattern, h.tolist())]

@@ -143,8 +143,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             _add_solver_time(out, solver_time, solver_calls)
             stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
             if not last and not out.success and cap < t.max_iter_per_stage and \
-                    float(np.max(nlp.constraints(np.clip(out.x, 0, 1))[0])) / g_scale > \
-                    t.constraint_margin:
+                    nlp.max_g(np.clip(out.x, 0, 1)) > t.constraint_margin:
                 # never sharpen an infeasible design: finish this stage first
                 out = driver.solve(nlp.as_problem(t.hessian, t.formulation),
                                    np.clip(out.x, 0.0, 1.0), max_iter=t.max_iter_per_stage - cap,
@@ -160,7 +159,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             status, ok, sent = out.status, out.success, out.options_sent
             if out.lam_g is not None:
                 lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
-            gmax = float(np.max(nlp.constraints(x)[0])) / g_scale
+            gmax = nlp.max_g(x)
             total_iter += stage_iterations
             total_evals += nlp.evaluations
             designs = model.designs(x, beta)
