@@ -145,7 +145,7 @@ def solve_k_independently(runner, spec, lengths, k_values, solver_config, model=
                                            "solver": solver_config} for k in k_values])
     for res in results:
         res.extra["sweep"] = {"pass": f"independent ({runner.name} runner)", "warm_from": None}
-    if not spec.topology.monotone_k or len(results) < 2:
+    if not spec.topology.monotone_k:
         return results
     from ..topology.design import LinkDesignModel
     from ..topology.sweep import monotone_pass
