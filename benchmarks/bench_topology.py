@@ -5,7 +5,8 @@ with wall time, iterations, time per iteration and its ratio to one
 factorisation + solve of the same link matrix measured in this run (goals,
 issue 12: cold k = 3 <= 30 s with IPOPT, each warm k <= 10 s, ratio <= 1.5),
 and whether the design and its part are verified.  ``BENCH_SOLVERS`` selects
-solver files (default: mma.toml,ipopt.toml); ``BENCH_K`` the sweep.
+solver files (default: ipopt.toml,mma.toml); ``BENCH_K`` the sweep.  After the
+table: where the time of each cold k = 3 went (``solver.profile``, measured with timers).
 """
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ def row(name, label, res, t_fs):
 
 def main():
     spec = load_spec()
-    solvers = os.environ.get("BENCH_SOLVERS", "mma.toml,ipopt.toml").split(",")
+    solvers = os.environ.get("BENCH_SOLVERS", "ipopt.toml,mma.toml").split(",")
     ks = [float(k) for k in os.environ.get("BENCH_K", "2,3,4,5").split(",")]
     model = LinkDesignModel(spec, PAPER.l1)
     print(f"topology mesh: {model.n} elements, {model.fe.n_reduced} DOFs, built in "
@@ -55,12 +56,14 @@ def main():
     print("| solver file | solve | wall | iterations | per iteration | / factorisation+solve | "
           "zz1R [kg m^2] | M_nd | verified (design and part) |")
     print("|---|---|---|---|---|---|---|---|---|")
+    profiles = []
     for name in solvers:
         cfg = load_solver_config(name)
         try:
             cold = solve_topology(spec, PAPER, 3.0, cfg, model=model, log=lambda *a: None)
             t_fs = factor_solve_time(model, cold.rho_physical)
             print(row(name, "cold k = 3", cold, t_fs), flush=True)
+            profiles.append((name, cold.solver["profile"], t_fs))
         except SolveError as exc:
             print(f"| {name} | cold k = 3 | failed: {exc} |", flush=True)
         try:
@@ -77,6 +80,40 @@ def main():
             print(f"| {name} | sweep {ks} | failed: {exc} |", flush=True)
     print(f"goals: cold k = 3 <= {GOAL_COLD_S:.0f} s, warm k <= {GOAL_WARM_S:.0f} s, per "
           f"iteration <= {GOAL_RATIO} x one factorisation + solve")
+    for name, prof, t_fs in profiles:
+        print_profile(name, prof, t_fs)
+
+
+#: (label, seconds key, count key) of the cold solve's profile, in the order of the table
+PROFILE_ROWS = (
+    ("FE factorisation (assembly + CHOLMOD numeric)", "fe_factorisation_s", "fe_factorisations"),
+    ("FE back-solves", "fe_back_solves_s", "fe_factorisations"),
+    ("sensitivities", "sensitivities_s", "sensitivities"),
+    ("constraint functions (robot model, moments)", "constraint_functions_s", None),
+    ("objective", "objective_s", None),
+    ("Hessian approximation", "hessian_s", "hessian_evaluations"),
+    ("solver's own work", "solver_own_s", None),
+    ("solver calls (stages' walls)", "solver_calls_wall_s", None),
+    ("feasible starts (between the calls)", "feasible_start_s", "feasible_start_fe_solves"),
+    ("everything between the calls", "between_solver_calls_s", None),
+    ("whole solve", "wall_s", "iterations"),
+)
+
+
+def print_profile(name, prof, t_fs):
+    """Where the cold k = 3 time went, and the two per-iteration ratios."""
+    its = max(prof["iterations"], 1)
+    print(f"\nprofile of the cold k = 3 with {name} ({its} iterations; one factorisation + "
+          f"solve {t_fs * 1e3:.1f} ms measured after the solve):")
+    print("| part | seconds | count | ms per iteration |")
+    print("|---|---|---|---|")
+    for label, key, count in PROFILE_ROWS:
+        if key not in prof:
+            continue
+        n = prof.get(count, "") if count else ""
+        print(f"| {label} | {prof[key]:.2f} | {n} | {prof[key] / its * 1e3:.1f} |")
+    print(f"per iteration: whole solve {prof['wall_s'] / its / t_fs:.2f} x, inside the solver "
+          f"calls {prof['solver_calls_wall_s'] / its / t_fs:.2f} x one factorisation + solve")
 
 
 if __name__ == "__main__":

@@ -359,20 +359,21 @@ class TopologySpec:
     robust_eta_offset: float = 0.25
     constraint_design: str = "eroded"
     filter_boundary: str = "void"
-    beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 24.0, 32.0, 45.0, 64.0, 90.0)
-    hessian: str = "diagonal"
+    beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0)
+    hessian: str = "adaptive"
     formulation: str = "lifted"
     warm_start_multipliers: bool = False
     warm_start_beta: float = 32.0
     monotone_k: bool = True
-    feasible_start_beta: float = 45.0
+    feasible_start_beta: float = 2.0
     initial_density: float = 0.5
     k_values: tuple = (2.0, 3.0, 4.0, 5.0)
     verify_grid: tuple = (41, 11)
     max_iter_per_stage: int = 200
-    max_iter_continuation_stage: int = 40
+    max_iter_continuation_stage: int = 25
     max_exchange_rounds: int = 4
     constraint_margin: float = 2e-3
+    divergence_max_g: float = 10.0
     critical_band: float = 0.02
     critical_per_round: int = 4
     stop_rel_change: float = 1e-3
@@ -574,7 +575,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         constraint_design=t.choice("constraint_design", ("eroded", "blueprint"),
                                    d.constraint_design),
         filter_boundary=t.choice("filter_boundary", ("void", "normalised"), d.filter_boundary),
-        hessian=t.choice("hessian", ("diagonal", "lbfgs"), d.hessian),
+        hessian=t.choice("hessian", ("adaptive", "diagonal", "lbfgs"), d.hessian),
         formulation=t.choice("formulation", ("lifted", "direct"), d.formulation),
         warm_start_multipliers=t.boolean("warm_start_multipliers", d.warm_start_multipliers),
         warm_start_beta=t.number("warm_start_beta", d.warm_start_beta, low=0.0),
@@ -589,6 +590,8 @@ def _parse_topology(t: Table) -> TopologySpec:
                                               d.max_iter_continuation_stage, low=1),
         max_exchange_rounds=t.integer("max_exchange_rounds", d.max_exchange_rounds, low=0),
         constraint_margin=t.number("constraint_margin", d.constraint_margin, low=0.0, high=0.2),
+        divergence_max_g=t.number("divergence_max_g", d.divergence_max_g, low=0.0,
+                                  low_open=True),
         critical_band=t.number("critical_band", d.critical_band, low=0.0, high=0.5),
         critical_per_round=t.integer("critical_per_round", d.critical_per_round, low=1),
         stop_rel_change=t.number("stop_rel_change", d.stop_rel_change, low=0.0),

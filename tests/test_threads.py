@@ -5,7 +5,7 @@ import pytest
 
 threadpoolctl = pytest.importorskip("threadpoolctl")
 
-from robecolo_nlp.threads import blas_threads  # noqa: E402
+from robecolo_nlp.threads import blas_threads, casadi_blas_threads  # noqa: E402
 
 
 def _blas_threads():
@@ -34,3 +34,13 @@ def test_solve_topology_runs_with_the_spec_setting(monkeypatch, spec):
     monkeypatch.setattr(solve, "_solve_topology", fake)
     assert solve.solve_topology(spec, None, 3.0, None) == "result"
     assert seen["threads"] and all(n == spec.topology.blas_threads for n in seen["threads"])
+
+
+def test_casadi_openblas_is_limited_and_restored():
+    """casadi's bundled OpenBLAS (MUMPS's, inside IPOPT), which threadpoolctl cannot see."""
+    before = casadi_blas_threads()
+    if before is None:
+        pytest.skip("this casadi bundles no OpenBLAS")
+    with blas_threads(1):
+        assert casadi_blas_threads() == 1
+    assert casadi_blas_threads() == before

@@ -286,11 +286,10 @@ def _validate_pyomo(cfg, options, where):
                                 f"casadi/IPOPT: {solver_message(exc)}") from None
 
 
-#: the solver files used when none is named: IPOPT for the link-length problem; NLopt's MMA
-#: for the topology problem (IPOPT with the diagonal Hessian stalls in the beta = 64 stage at
-#: 1 mm, measured: docs/MODEL.md section 10)
+#: the solver file used when none is named, for both problems: IPOPT (the topology problem
+#: with its adaptive diagonal Hessian and every trial step accepted: docs/MODEL.md section 10)
 DEFAULT_SOLVER = "ipopt.toml"
-DEFAULT_TOPOLOGY_SOLVER = "mma.toml"
+DEFAULT_TOPOLOGY_SOLVER = "ipopt.toml"
 
 
 def resolve_solver_path(name_or_path):

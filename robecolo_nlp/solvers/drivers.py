@@ -47,12 +47,18 @@ class Problem:
 @dataclass
 class StopRule:
     """Stop once feasible (max g / g_scale <= feas_tol) and f changed by less than
-    rel_change (relative) over ``window`` iterations."""
+    rel_change (relative) over ``window`` iterations.
+
+    ``divergence``: also stop (reported as diverged, with the best feasible iterate) once
+    max g / g_scale exceeds it after a feasible iterate: for a solver that takes its steps
+    without a line search (IPOPT's ``accept_every_trial_step``), this is the globalisation
+    (docs/MODEL.md section 10).  None: off."""
 
     rel_change: float
     window: int
     feas_tol: float
     g_scale: float = 1.0
+    divergence: float | None = None
 
     def feasible(self, g):
         """max g / g_scale <= feas_tol (no rows: feasible)."""
@@ -121,7 +127,8 @@ class StagnationStop(ca.Callback):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.rule = nx, ng, rule
         self.max_g = max_g   # x -> max g / g_scale, when IPOPT's g are not the problem's
-        self.objectives, self.stopped = [], False
+        self.objectives, self.stopped, self.diverged = [], False, False
+        self.best = None     # (f, x) of the feasible iterate of lowest f
         self.construct("stagnation_stop", {})
 
     def get_n_in(self):
@@ -146,19 +153,34 @@ class StagnationStop(ca.Callback):
             return ca.Sparsity.dense(self.ng)
         return ca.Sparsity(0, 0)
 
-    def eval(self, arg):
+    def has_eval_buffer(self):   # the raw buffers: no DM of x and the multipliers per iteration
+        return True
+
+    def eval_buffer(self, arg, res):
+        out = np.frombuffer(res[0], dtype=np.float64)
+        out[0] = 1.0 if self._stop(*(np.frombuffer(arg[i], dtype=np.float64).copy()
+                                     for i in range(3))) else 0.0
+        return 0
+
+    def _stop(self, x, f, g):
         if interrupt_requested():   # stop IPOPT cleanly; the driver re-raises
-            return [1]
+            return True
         r = self.rule
-        self.objectives.append(float(arg[1]))
+        self.objectives.append(float(f[0]))
         if self.max_g is not None:
-            feasible = self.max_g(np.asarray(arg[0]).ravel()) <= r.feas_tol
+            violation = self.max_g(x)
         else:
-            feasible = r.feasible(arg[2])
+            violation = float(np.max(g)) / r.g_scale if np.size(g) else -np.inf
+        feasible = violation <= r.feas_tol
+        if feasible and (self.best is None or f[0] < self.best[0]):
+            self.best = (float(f[0]), x)
+        if r.divergence is not None and self.best is not None and violation > r.divergence:
+            self.diverged = True
+            return True
         if feasible and r.stagnant(self.objectives):
             self.stopped = True
-            return [1]
-        return [0]
+            return True
+        return False
 
 
 def _jsonable(options):
@@ -213,6 +235,10 @@ class CasadiDriver(Driver):
         success = bool(stats.get("success", False))
         if stop is not None and stop.stopped:
             status, success = "Stagnation_Stop", True
+        diverged = stop is not None and stop.diverged
+        if diverged:   # the best feasible iterate, not the diverged one
+            status, success = "Diverged", False
+            res = dict(res, x=ca.DM(stop.best[1]))
         # CasADi times every function the solver calls; the rest is the solver's own work
         timing = {k[len("t_wall_"):]: float(v) for k, v in stats.items()
                   if k.startswith("t_wall_") and isinstance(v, (int, float))}
@@ -227,7 +253,8 @@ class CasadiDriver(Driver):
             x=x, status=status, success=success,
             iterations=int(stats.get("iter_count", -1)), wall_s=wall,
             backend=self.backend, plugin=self.config.plugin, options_sent=sent,
-            lam_g=lam_g, lam_x=lam_x, info={"timing_s": timing, "calls": counts})
+            lam_g=lam_g, lam_x=lam_x, info={"timing_s": timing, "calls": counts,
+                                            "diverged": diverged})
 
 
 class NloptDriver(Driver):

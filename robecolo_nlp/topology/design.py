@@ -16,10 +16,10 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import SpecError
-from .fe.link import density_filter, link_model
+from .fe.grid_filter import FilterOperator
+from .fe.link import link_model
 from .fe.mesh import LinkDomain
 
 
@@ -115,13 +115,27 @@ MIN_FEATURE_ELEMENTS = 2.5 * 0.9425
 
 
 def with_element_size(spec, h):
-    """The spec at another mesh size; feature sizes the mesh cannot resolve are raised to
-    ``MIN_FEATURE_ELEMENTS`` elements (quick runs and tests on coarse meshes)."""
+    """The spec at another mesh size (quick runs and tests on coarse meshes): feature sizes
+    the mesh cannot resolve are raised to ``MIN_FEATURE_ELEMENTS`` elements, and on a
+    coarser mesh than the spec's the projection sharpness is capped at the spec's final
+    beta times (spec's element size / h).
+
+    Why the cap (docs/MODEL.md section 10): the fewer elements a filter radius spans, the
+    more one element's density moves the eroded design at a given beta; measured with
+    IPOPT's full steps on the paper's lengths, the final beta of 128 converged at 1 mm
+    (k = 2...5), diverged at 2 mm (a member of the eroded design broke within 1-15
+    iterations, max g / g_scale up to 1e7) and converged with 64; at 4 mm 64 and 90
+    diverged and 32 converged."""
     t = spec.topology
     floor = MIN_FEATURE_ELEMENTS * h
+    beta = t.beta_continuation
+    if h > t.element_size_m:
+        cap = beta[-1] * t.element_size_m / h
+        beta = tuple(b for b in beta if b <= cap * (1 + 1e-9)) or beta[:1]
     return replace(spec, topology=replace(t, element_size_m=h,
                                           min_member_m=max(t.min_member_m, floor),
-                                          min_hole_m=max(t.min_hole_m, floor)))
+                                          min_hole_m=max(t.min_hole_m, floor),
+                                          beta_continuation=beta))
 
 
 @dataclass
@@ -154,20 +168,17 @@ class LinkDesignModel:
         n = self.mesh.n_elements
         self.passive = self.mesh.passive
         self.filter_boundary = t.filter_boundary
-        h = density_filter(self.mesh.centres, self.length_scale.radius_m, t.filter_boundary,
-                           spacing=t.element_size_m)
-        # passive (solid ring) elements keep filtered density 1; P(1) = 1 in every projection
-        keep = sp.diags((~self.passive).astype(float))
-        self.filter = (keep @ h + sp.diags(self.passive.astype(float))).tocsr()
+        self.active = np.nonzero(~self.passive)[0]   # design variables: non-passive elements
+        # the cone filter of fe.link.density_filter as a grid convolution (FFT); passive
+        # (solid ring) elements keep filtered density 1; P(1) = 1 in every projection
+        self.filter = FilterOperator(self.mesh, self.length_scale.radius_m, t.filter_boundary,
+                                     self.passive, self.active)
         self.build_s = time.perf_counter() - t0
         self.rho_min = t.rho_min
         el_mass = m.density_kg_m3 * t.thickness_m * t.element_size_m ** 2
         r2 = np.sum(self.mesh.centres ** 2, axis=1)  # squared distance to A at (0, 0)
         self.element_mass = np.full(n, el_mass)
         self.element_inertia = el_mass * (r2 + t.element_size_m ** 2 / 6.0)
-        # design variables: the non-passive elements (passive ones stay at 1)
-        self.active = np.nonzero(~self.passive)[0]
-        self.filter_active_t = self.filter[:, self.active].T.tocsr()   # H^T restricted to x
 
     @property
     def n_design(self):
@@ -192,7 +203,7 @@ class LinkDesignModel:
         if self.__dict__.get("_designs_key") == key:
             return self._designs
         ls = self.length_scale
-        rt = self.filter @ self.embed(x)
+        rt = self.filter.forward(self.embed(x))
         eroded, d_e = project(rt, ls.eta_eroded, beta)
         blueprint, d_b = project(rt, ls.eta_blueprint, beta)
         dilated, d_d = project(rt, ls.eta_dilated, beta)
@@ -217,7 +228,7 @@ class LinkDesignModel:
         c, dc_dw = self.fe.translational(weights)
         dw = p * (1.0 - self.rho_min) * np.clip(rho, 1e-12, 1.0) ** (p - 1.0)
         dc_drt = dc_dw * (dw * d_rho)
-        return c, (self.filter_active_t @ dc_drt.T).T, None
+        return c, self.filter.adjoint_active(dc_drt.T).T, None
 
     def inertia(self, rho_bar):
         """zz1 (kg m^2) of a physical density field about the motor axis A."""
@@ -226,7 +237,8 @@ class LinkDesignModel:
     def dilated_inertia(self, x, beta):
         """zz1 of the dilated design and its gradient in x (the objective)."""
         d = self.designs(x, beta)
-        return self.inertia(d.dilated), self.filter_active_t @ (self.element_inertia * d.d_dilated)
+        return self.inertia(d.dilated), self.filter.adjoint_active(self.element_inertia *
+                                                                   d.d_dilated)
 
     def refined_fe(self, refine=2):
         """The same link condensed on a mesh ``refine`` times finer (built once, cached)."""

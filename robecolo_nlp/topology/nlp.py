@@ -65,14 +65,22 @@ class Profile:
 class TopologyNLP:
     """Objective, constraints, exact first derivatives and a diagonal Hessian."""
 
+    #: the asymptote distance s of the Hessian's MMA curvature 2 |d| / s, in box widths
+    #: (Svanberg's first distance; s = 2 diverged at 2 mm: docs/MODEL.md section 10)
+    ASYMPTOTE = 0.5
+
     def __init__(self, model, robot, grid, critical, target, penalty, beta, margin, scale,
-                 g_scale, const, asymptote=0.5, profile=None):
+                 g_scale, const, asymptote=ASYMPTOTE, profile=None, adaptive=False):
         self.model, self.robot, self.penalty, self.beta = model, robot, penalty, beta
         # the reliability target's rows in c = (cxx, cxy, cyy): (g, dg/dc) (``targets``)
         self.G = target.constraint(robot, grid, critical, margin)
         self.m = self.G.rows
         self.scale, self.g_scale, self.const = scale, g_scale, const
         self.asymptote = asymptote
+        # topology.hessian = "adaptive": the asymptote distance per variable, updated as
+        # MMA's (Svanberg 1987) from the iterates the Hessian is evaluated at
+        self.adaptive = adaptive
+        self._asymptotes, self._iterates = None, []
         self.profile = profile or Profile()
         self._key = None
         self.evaluations = 0
@@ -128,6 +136,7 @@ class TopologyNLP:
         """
         t0 = time.perf_counter()
         self._ensure(x)
+        self.track_asymptotes(x)
         h = self.mma_curvature(lam_f, lam_g, self._dg if self.m else None)
         self.profile.add("hessian", time.perf_counter() - t0)
         return h
@@ -139,7 +148,32 @@ class TopologyNLP:
         h = abs(float(lam_f)) * np.abs(self._df)
         if d_rows is not None:
             h = h + np.abs(np.asarray(lam_rows, float)) @ np.abs(d_rows)
-        return (2.0 / self.asymptote) * h + 1e-12 * (np.abs(self._df).max() + 1.0)
+        s = self.asymptote if self._asymptotes is None else self._asymptotes
+        return (2.0 / s) * h + 1e-12 * (np.abs(self._df).max() + 1.0)
+
+    #: asymptote updates (Svanberg 1987; his 0.7 / 1.2): closer where a variable
+    #: oscillated, farther where it moved the same way twice, within [S_MIN, asymptote]
+    ASY_DECR, ASY_INCR, S_MIN = 0.7, 1.2, 0.01
+
+    def track_asymptotes(self, x):
+        """With ``adaptive``: at every new iterate x, s_j *= 0.7 where x_j reversed its
+        direction, *= 1.2 where it kept it, clipped to [0.01, asymptote].
+
+        Without a line search (``accept_every_trial_step``), IPOPT's step is that of the
+        quadratic model: where the curvature 2 |d_j| / s is too small for the projection's
+        nonlinearity, x_j oscillates across the threshold (measured at 4 mm, beta >= 32:
+        max g 0.09 ... 4e6 with a fixed s = 0.5); MMA's rule raises the curvature there
+        and nowhere else (docs/MODEL.md section 10)."""
+        if not self.adaptive or (self._iterates and np.array_equal(x, self._iterates[-1])):
+            return
+        self._iterates = (self._iterates + [np.array(x, float)])[-3:]
+        if self._asymptotes is None:
+            self._asymptotes = np.full(np.size(x), float(self.asymptote))
+        if len(self._iterates) == 3:
+            x2, x1, x0 = self._iterates
+            trend = (x0 - x1) * (x1 - x2)
+            factor = np.where(trend > 0, self.ASY_INCR, np.where(trend < 0, self.ASY_DECR, 1.0))
+            self._asymptotes = np.clip(self._asymptotes * factor, self.S_MIN, self.asymptote)
 
     def objective_callback(self):
         """f(x) as a CasADi Callback with its exact gradient (both IPOPT forms)."""
@@ -152,7 +186,7 @@ class TopologyNLP:
         and the diagonal Hessian as ``hess_lag``) and the numeric functions (NLopt).
         ``formulation = "lifted"`` (with the diagonal Hessian): the CasADi form over
         (x, s) of ``LiftedCompliance``; the numeric form is the same."""
-        if formulation == "lifted" and hessian == "diagonal" and self.m:
+        if formulation == "lifted" and hessian in ("diagonal", "adaptive") and self.m:
             return LiftedCompliance(self).problem()
         n = self.model.n_design
         f_cb = self.objective_callback()
@@ -163,7 +197,7 @@ class TopologyNLP:
                           np.zeros(self.m), casadi={"x": x, "f": f_cb(x), "g": g_cb(x)},
                           numeric=self)
         keep = [f_cb, g_cb]
-        if hessian == "diagonal":
+        if hessian in ("diagonal", "adaptive"):
             hess = HessianCallback(n, self.m, ca.Sparsity.diag(n), self.hessian_diagonal)
             problem.casadi_options = {"hess_lag": hess}
             problem.solver_defaults = {"casadi": {"ipopt": {"hessian_approximation": "exact"}}}
@@ -175,8 +209,18 @@ class TopologyNLP:
         return problem
 
 
+def _buffer(view):
+    """A CasADi buffer (memoryview of doubles) as a NumPy array, without copying."""
+    return np.frombuffer(view, dtype=np.float64)
+
+
 class NumericFunction(ca.Callback):
-    """x -> y computed in Python, with its exact Jacobian (also Python)."""
+    """x -> y computed in Python, with its exact Jacobian (also Python).
+
+    Both read and write CasADi's nonzero buffers in place (``eval_buffer``): through
+    ``eval``, CasADi builds a DM per call and converts it element by element (about
+    0.7 ms for each 20 000-vector, and several are converted every IPOPT iteration:
+    docs/MODEL.md section 10)."""
 
     def __init__(self, name, n, m, value, jacobian):
         ca.Callback.__init__(self)
@@ -195,9 +239,14 @@ class NumericFunction(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(self.m, 1)
 
-    def eval(self, arg):
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
         check_interrupt()
-        return [ca.DM(np.asarray(self.value(np.asarray(arg[0]).ravel()), float).tolist())]
+        # a copy: the callee may keep x, and CasADi reuses its buffers
+        _buffer(res[0])[:] = np.asarray(self.value(_buffer(arg[0]).copy()), float).ravel()
+        return 0
 
     def has_jacobian(self):
         return True
@@ -208,7 +257,6 @@ class NumericFunction(ca.Callback):
         class Jacobian(ca.Callback):
             def __init__(self):
                 ca.Callback.__init__(self)
-                self.sparsity = ca.Sparsity.dense(outer.m, outer.n)
                 self.construct(name, {"enable_fd": False})
 
             def get_n_in(self):
@@ -224,11 +272,15 @@ class NumericFunction(ca.Callback):
             def get_sparsity_out(self, i):
                 return ca.Sparsity.dense(outer.m, outer.n)
 
-            def eval(self, arg):
+            def has_eval_buffer(self):
+                return True
+
+            def eval_buffer(self, arg, res):
                 check_interrupt()
-                # through a list: CasADi converts a NumPy array element by element (2x slower)
-                jac = np.asarray(outer.jacobian(np.asarray(arg[0]).ravel()), float)
-                return [ca.DM(self.sparsity, jac.ravel(order="F").tolist())]
+                jac = np.asarray(outer.jacobian(_buffer(arg[0]).copy()), float)
+                # CasADi's nonzeros are column-major: the (n, m) C-order view is J^T
+                _buffer(res[0]).reshape(outer.n, outer.m)[:] = jac.reshape(outer.m, outer.n).T
+                return 0
 
         self._jacobian = Jacobian()  # CasADi keeps no reference to it
         return self._jacobian
@@ -263,10 +315,15 @@ class HessianCallback(ca.Callback):
     def get_sparsity_out(self, i):
         return self.pattern
 
-    def eval(self, arg):
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
         check_interrupt()
-        h = self.evaluate(np.asarray(arg[0]).ravel(), float(arg[2]), np.asarray(arg[3]).ravel())
-        return [ca.DM(self.pattern, h.tolist())]
+        h = self.evaluate(_buffer(arg[0]).copy(), float(_buffer(arg[2])[0]),
+                          _buffer(arg[3]).copy())
+        _buffer(res[0])[:] = h
+        return 0
 
 
 class Lift:
@@ -343,18 +400,21 @@ violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
         return self._gval
 
     def s_hessian(self, s, lam):
-        """sum_i lam_i d2 G_i / ds2 (3 x 3) by central differences, PSD-projected."""
+        """sum_i lam_i d2 G_i / ds2 (3 x 3) by forward differences of dG/ds from the
+        iterate's (cached: IPOPT evaluated the Jacobian there), PSD-projected.  Three
+        evaluations of the robot model where central differences took six (~2 ms an
+        iteration at 1 mm); their O(h) error, ~1e-5 relative, is far below what the
+        Hessian approximation needs."""
         s = np.asarray(s, float)
         if not np.any(lam):
             return np.zeros((3, 3))
         h = self.FD_STEP * max(1.0, float(np.max(np.abs(s))))
+        d0 = np.array(self.G(s)[1])
         H = np.empty((3, 3))
         for k in range(3):
             e = np.zeros(3)
             e[k] = h
-            gp = self.nlp.G(self.c_ref * (s + e))[1]
-            gm = self.nlp.G(self.c_ref * (s - e))[1]
-            H[:, k] = lam @ ((gp - gm) * (self.nlp.g_scale * self.c_ref / (2 * h)))
+            H[:, k] = lam @ ((self.G(s + e)[1] - d0) / h)
         w, v = np.linalg.eigh(0.5 * (H + H.T))
         return (v * np.maximum(w, 0.0)) @ v.T
 
@@ -364,6 +424,7 @@ violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
         nlp = self.nlp
         x, s = z[:self.n], z[self.n:]
         nlp._ensure(x)
+        nlp.track_asymptotes(x)
         nu, lam = np.asarray(lam_g[:3], float), np.asarray(lam_g[3:], float)
         hx = nlp.mma_curvature(lam_f, nu, self.dc(x))
         Hs = self.s_hessian(s, lam)

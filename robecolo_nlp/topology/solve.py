@@ -50,6 +50,11 @@ PRIMAL_WARM_START = {"ipopt": {"mu_init": 1e-3, "bound_push": 1e-4, "bound_frac"
                                "bound_mult_init_method": "mu-based"}}
 
 
+#: IPOPT's steps taken as they are (no filter line search): one FE solve an iteration
+#: (docs/MODEL.md section 10); a solver file that sets accept_every_trial_step wins
+FULL_STEPS = {"ipopt": {"accept_every_trial_step": "yes"}}
+
+
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
                    log=print, warm=None):
     """Solve problem 2 for one reliability target (``_solve_topology``), with numpy's BLAS
@@ -98,11 +103,13 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     # stopping tests use max-norms: scale so that a typical element's
     # gradient is O(1) for the objective and the constraints alike
     scale, g_scale = nd / zz1_full, float(nd)
-    stop_rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale)
+    stop_rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale,
+                         divergence=t.divergence_max_g)
     # IPOPT's filter accepts a violation up to theta_max_fact max(1, theta(x0)) (the sum of
     # the rows' violations; default factor 1e4): here the constraint margin in g's units,
     # independent of the mesh (docs/MODEL.md section 10)
-    filter_limit = {"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}}
+    filter_limit = merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
+                          FULL_STEPS)
     p_last, b_last = stages[-1]
 
     c0, _, _ = model.compliance(x, stages[0][0], stages[0][1], sensitivities=False)
@@ -113,6 +120,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     fe0 = dict(model.fe.stats)
     profile = Profile()
     solver_time, solver_calls = {}, {}
+    lifting = {"s": 0.0, "fe_solves": 0}   # the feasible starts, between the solver calls
     status, ok, sent = "not run", False, {}
     lam = None if warm is None or warm["lam_g"] is None else {
         "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"],
@@ -122,7 +130,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
         for stage, (p, beta) in enumerate(stages):
             target.prepare(robot, grid, None, critical)
             nlp = TopologyNLP(model, robot, grid, critical, target, p, beta,
-                              t.constraint_margin, scale, g_scale, const, profile=profile)
+                              t.constraint_margin, scale, g_scale, const, profile=profile,
+                              adaptive=t.hessian == "adaptive")
             start = _warm_multipliers(lam, critical) \
                 if lam and t.warm_start_multipliers else None
             last = stage == len(stages) - 1
@@ -131,8 +140,13 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
             # MMA from an infeasible start can wreck the design (restore.py): lift it first
-            x, lift = feasible_start(nlp, x, g_scale) if beta >= t.feasible_start_beta \
-                else (x, None)
+            if beta >= t.feasible_start_beta:
+                t_lift, n_lift = time.perf_counter(), nlp.evaluations
+                x, lift = feasible_start(nlp, x, g_scale)
+                lifting["s"] += time.perf_counter() - t_lift
+                lifting["fe_solves"] += nlp.evaluations - n_lift
+            else:
+                lift = None
             # a stage from a previous design: IPOPT's primal warm start (the file wins)
             primal = rnd > 0 or stage > 0 or warm is not None or rho0 is not None
             defaults = merged(filter_limit, WARM_START if start else
@@ -142,6 +156,11 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             check_interrupt()
             _add_solver_time(out, solver_time, solver_calls)
             stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
+            if out.info.get("diverged"):
+                # steps taken without a line search ran away (max g / g_scale >
+                # divergence_max_g): the stage ends at its best feasible iterate
+                log(f"    {label} round {rnd} p={p:g} beta={beta:g}: diverged after "
+                    f"{stage_iterations} it; the stage ends at its best feasible iterate")
             if not last and not out.success and cap < t.max_iter_per_stage and \
                     nlp.max_g(np.clip(out.x, 0, 1)) > t.constraint_margin:
                 # never sharpen an infeasible design: finish this stage first
@@ -210,7 +229,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
               "wall_s": wall, "factorisations": fe["factorisations"],
               "source": solver_config.source, "options": driver.options, "options_sent": sent,
               "casadi_version": ca.__version__, "linear_solver": model.fe.linear_solver,
-              "profile": {**_profile(fe, profile, solver_time, wall, total_iter),
+              "profile": {**_profile(fe, profile, solver_time, wall, total_iter, history,
+                                     lifting),
                           "solver_call_counts": solver_calls}}
     if target.kind == "probability":
         solver["profile"]["probability_constraint"] = dict(target.stats)
@@ -244,10 +264,14 @@ def _warm_multipliers(lam, critical):
                                                           for q in critical])}
 
 
-def _profile(fe, profile, solver_time, wall, iterations):
-    """Where the time went (seconds and counts, measured), and the per-iteration ratio."""
+def _profile(fe, profile, solver_time, wall, iterations, history, lifting):
+    """Where the time went (seconds and counts, measured), and the per-iteration ratio:
+    of the whole solve (wall / iterations), and of the solver calls alone (the stages'
+    walls / iterations; the rest is the feasible starts, the q* updates and the
+    verification between them)."""
     callbacks = sum(v for key, v in solver_time.items()
                     if key.startswith("nlp_") or key == "callback_fun")
+    in_solver = float(sum(h["wall_s"] for h in history))
     factor_solve = (fe["factor_s"] + fe["solve_s"]) / max(fe["factorisations"], 1)
     out = {
         "fe_factorisation_s": fe["factor_s"], "fe_back_solves_s": fe["solve_s"],
@@ -269,6 +293,12 @@ def _profile(fe, profile, solver_time, wall, iterations):
         "one_factorisation_and_solve_s": factor_solve,
         "per_iteration_over_factorisation": wall / max(iterations, 1) / factor_solve
         if factor_solve > 0 else None,
+        "solver_calls_wall_s": in_solver,
+        "per_iteration_in_solver_calls_s": in_solver / max(iterations, 1),
+        "per_iteration_in_solver_calls_over_factorisation":
+            in_solver / max(iterations, 1) / factor_solve if factor_solve > 0 else None,
+        "feasible_start_s": lifting["s"], "feasible_start_fe_solves": lifting["fe_solves"],
+        "between_solver_calls_s": wall - in_solver,
     }
     return out
 

@@ -41,20 +41,20 @@ def test_max_iter_in_the_file_limits_every_lengths_solve(spec, params, three):
 
 def test_max_iter_in_the_file_limits_every_topology_stage(topology_coarse, paper_lengths, three):
     s, model, solved = topology_coarse
-    # three iterations from a cold start end infeasible up to beta = 32; the stages from
-    # topology.feasible_start_beta start lifted to a feasible design, and IPOPT's three
-    # iterations from there may end feasible (a result reported as not converged) or not
-    # (a SolveError naming the status): either way with every stage held to three
+    # the stages from topology.feasible_start_beta start lifted to a feasible design, and
+    # IPOPT's three iterations from there may end feasible (a result reported as not
+    # converged) or not (a SolveError naming the status): either way with every stage held
+    # to three
     try:
         res = solve_topology(s, paper_lengths, 3.0, three, model=model, log=lambda *a: None)
     except SolveError as exc:
         assert "Maximum_Iterations_Exceeded" in str(exc)
         history, sent = exc.stats["history"], exc.stats["options_sent"]
     else:
-        assert res.solver["status"] == "Maximum_Iterations_Exceeded"
+        # or stopped at its best feasible iterate when the full steps ran away (L-BFGS here)
+        assert res.solver["status"] in ("Maximum_Iterations_Exceeded", "Diverged")
         assert not res.solver["converged"] and not res.solver["success"]
         history, sent = res.history, res.solver["options_sent"]
-    assert any(h["max_g"] > 1e-2 for h in history if h["beta"] < s.topology.feasible_start_beta)
     # every IPOPT call (a stage that ends infeasible is continued by a second call)
     assert history and all(n <= 3 for h in history for n in h["solver_calls"])
     assert s.topology.max_iter_per_stage != 3
@@ -77,8 +77,10 @@ def test_an_infeasible_end_of_the_last_stage_is_a_failure(topology_coarse, paper
 
 def test_the_spec_limit_applies_when_the_file_sets_none(topology_coarse):
     _, _, solved = topology_coarse
-    sent = solved[3.0].solver["options_sent"]["nlopt"]    # the last stage's options
-    assert sent["maxeval"] == 200 and "maxeval" not in solved[3.0].solver["options"]["nlopt"]
+    sent = solved[3.0].solver["options_sent"]["ipopt"]    # the last stage's options
+    assert sent["max_iter"] == 200 and "max_iter" not in solved[3.0].solver["options"]["ipopt"]
+    # and the problem's own defaults, under the file: full steps, the filter limit
+    assert sent["accept_every_trial_step"] == "yes" and "theta_max_fact" in sent
 
 
 def test_nlopt_outcome_has_the_same_fields(topology_coarse, paper_lengths):

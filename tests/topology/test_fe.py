@@ -191,3 +191,29 @@ def test_rim_ties_take_exactly_the_nodes_on_the_stepped_rim():
         assert len(rim) == 236          # 1 mm mesh, 60 mm hole
         d = np.hypot(*(mesh.node_xy[rim] - np.array(centre)).T)
         assert d.min() > r_hole - 0.71 * mesh.h and d.max() < r_hole + 0.71 * mesh.h
+
+
+@pytest.mark.parametrize("boundary", ["void", "normalised"])
+def test_grid_filter_equals_the_sparse_filter(boundary, rng):
+    """The FFT grid convolution (what the design model uses) against the sparse matrix of
+    density_filter, forward and transposed on the design rows, passive rings included."""
+    import scipy.sparse as sp
+
+    from robecolo_nlp.topology.fe.grid_filter import FilterOperator
+    from robecolo_nlp.topology.fe.mesh import LinkDomain
+
+    mesh = LinkDomain(0.1, 0.04, 0.02, 0.004).mesh(0.002)
+    radius = 0.0061
+    h = density_filter(mesh.centres, radius, boundary, spacing=mesh.h)
+    passive = mesh.passive
+    active = np.nonzero(~passive)[0]
+    full = (sp.diags((~passive).astype(float)) @ h + sp.diags(passive.astype(float))).tocsr()
+    op = FilterOperator(mesh, radius, boundary, passive, active)
+    rho = rng.random(mesh.n_elements)
+    rho[passive] = 1.0
+    np.testing.assert_allclose(op.forward(rho), full @ rho, rtol=0, atol=1e-13)
+    u = rng.standard_normal((mesh.n_elements, 3))
+    np.testing.assert_allclose(op.adjoint_active(u), (full[:, active].T @ u), rtol=0,
+                               atol=1e-13)
+    np.testing.assert_allclose(op.adjoint_active(u[:, 0]), full[:, active].T @ u[:, 0],
+                               rtol=0, atol=1e-13)

@@ -12,12 +12,12 @@ from robecolo_nlp.topology.solve import solve_topology
 from robecolo_nlp.topology.targets import KTarget
 
 # produced by this code at 4 mm (robust formulation, 9.4 mm features, the filter seeing the
-# outside as void, beta 1..16, 24, 32..90 with feasible starts from beta 45, NLopt MMA with
-# dual_ftol_rel = 1e-10, CHOLMOD; with NLopt's default dual tolerance: 0.008276, 0.008571,
-# 0.008587; with the normalised filter and no beta = 24 stage: 0.008202, 0.008255, 0.008362);
-# cold starts at 4 mm land in different local optima, so the tolerances are those of the
-# stopping rule
-REGRESSION = {2.0: 0.008459, 3.0: 0.008643, 5.0: 0.009109}
+# outside as void, beta 1, 2, 4, 8, 16, 32 (the 1 mm continuation capped at 4 mm: 128 x
+# 1 mm / 4 mm), every stage from beta 2 started feasible, IPOPT with full steps and the
+# adaptive MMA-curvature Hessian (the default solver file), CHOLMOD; NLopt's MMA on the same
+# spec: 0.009130, 0.009201, 0.009327); cold starts at 4 mm land in different local optima,
+# so the tolerances are those of the stopping rule
+REGRESSION = {2.0: 0.009142, 3.0: 0.009188, 5.0: 0.009151}
 
 
 @pytest.fixture(scope="module")
@@ -41,9 +41,17 @@ def test_coarse_solve_regression(solved):
         assert solved[k].zz1_kgm2 == pytest.approx(ref, rel=0.02), k
 
 
-def test_zz1r_increases_with_k(solved):
-    z = [solved[k].zz1R_kgm2 for k in (2.0, 3.0, 5.0)]
-    assert z[0] < z[1] < z[2]
+def test_a_design_for_a_higher_k_satisfies_every_lower_k(solved, coarse, spec, PAPER):
+    """What the sweep's monotone pass rests on (u_d = E|u| + k sigma|u| grows with k):
+    the k = 5 design holds u_max for k = 2 and 3 on the whole grid, with the larger margin.
+    (Cold solves land in different local optima: their zz1R need not grow with k.)"""
+    s, _ = coarse
+    robot = RobotData.from_spec(s, PAPER)
+    grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
+    cu = solved[5.0].link_compliance_unit
+    c = (cu[0, 0], cu[0, 1], cu[1, 1])
+    worst = [robot.ud_grid(grid, c, k).max() for k in (2.0, 3.0, 5.0)]
+    assert worst[0] < worst[1] < worst[2] <= spec.requirements.u_max_m * (1 + 1e-3)
 
 
 def test_constraints_hold_on_the_whole_grid_at_the_returned_design(solved, coarse, spec, PAPER):
@@ -98,8 +106,13 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
     x = rng.uniform(0.3, 0.9, model.n_design)
     g, dg = nlp.constraints(x)
     f, df = nlp.objective(x)
-    # truncation error falls with h and round-off grows: the best of three steps must agree
-    for i in rng.choice(model.n_design, 6, replace=False):
+    # truncation error falls with h and round-off grows: the best of three steps must agree.
+    # Elements whose g-derivative is below 1e-3 of the largest are left out: g is a nearly
+    # cancelling combination of the three compliances there (measured: an element at
+    # 1e-10 of the largest, whose compliance derivatives are ordinary), so its central
+    # differences measure the round-off of g, amplified ~1e10, not the derivative
+    significant = np.nonzero(np.abs(dg).max(axis=0) >= 1e-3 * np.abs(dg).max())[0]
+    for i in rng.choice(significant, 6, replace=False):
         errors, errors_f = [], []
         for h in (1e-3, 3e-4, 1e-4):
             xp, xm = x.copy(), x.copy()
@@ -215,8 +228,9 @@ def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):
         fd[:, k] = lam @ (lifted.G(z[n:] + e)[1] - lifted.G(z[n:] - e)[1]) / 2e-4
     fd = 0.5 * (fd + fd.T)
     w, v = np.linalg.eigh(fd)
-    np.testing.assert_allclose(Hs, (v * np.maximum(w, 0)) @ v.T, rtol=1e-5,
-                               atol=1e-6 * np.abs(fd).max())
+    # forward differences in s_hessian: O(h) = 1e-5 relative
+    np.testing.assert_allclose(Hs, (v * np.maximum(w, 0)) @ v.T, rtol=1e-4,
+                               atol=1e-5 * np.abs(fd).max())
     assert np.all(np.linalg.eigvalsh(Hs) >= -1e-9 * np.abs(Hs).max())
     # the x-block: MMA's curvature of f and of the three equality rows with |nu_k|
     nu = np.array([0.1, -0.2, 0.3])
