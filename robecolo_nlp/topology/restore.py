@@ -9,14 +9,15 @@ however infeasible (mma.c: ``fcur < minf && (... || !feasible)``): it removed
 material until the eroded design fell apart (max g ~ 1e7) and then filled the
 domain (u_d = 0.0135 mm, zz1R + 8 %).  From a feasible start every accepted
 point stays feasible.  So an infeasible start is lifted first: x + t (1 - x)
-with the smallest t (doubling from ``T0``, then bisection) that makes the
-eroded design feasible; void stays void under a sharp projection for small t,
-so the lift acts on the elements near the thresholds.
+with the smallest t that makes the eroded design feasible; void stays void under
+a sharp projection for small t, so the lift acts on the elements near the
+thresholds.
 
-Used from beta = 45 (docs/MODEL.md section 10): at 4 mm without it the k = 2
-beta = 64 stage collapsed the same way (zz1 0.00935 against 0.00820 with it).
-Lifting from beta = 32 as well removes the paper-length collapse at 1 mm but
-changes the designs (measured, not kept: MODEL.md section 10).
+Used from beta = 2 (``topology.feasible_start_beta``, session 6: IPOPT's full
+steps from an infeasible start took ~100 iterations to recover from max g /
+g_scale = 107 at the beta = 4 stage; docs/MODEL.md section 10); in session 5
+from beta = 45 (NLopt's MMA: at 4 mm without it the k = 2 beta = 64 stage
+collapsed the same way, zz1 0.00935 against 0.00820 with it).
 """
 from __future__ import annotations
 
@@ -24,21 +25,91 @@ import numpy as np
 
 T0 = 1.0 / 64.0
 BISECTIONS = 3
+#: Newton steps on t (each one FE solve; the constraints' derivatives along 1 - x come
+#: with the values), and how far beyond the linearised root each step aims
+NEWTON_STEPS = 6
+OVERSHOOT = 0.05
+#: a feasible t is kept when the last infeasible one is within this fraction of it
+#: (the resolution of the doubling-and-bisection search: hi / 16 ... hi / 8)
+RESOLUTION = 1.0 / 8.0
 
 
 def feasible_start(nlp, x, g_scale):
     """(x lifted to a feasible start, t); t = 0 when x is already feasible (max g <= 0).
 
-    ``nlp.constraints(x)[0]`` are the stage's constraints (g <= 0 feasible,
-    scaled by ``g_scale``).  If even the full design (t = 1) is infeasible, x
-    is returned unchanged with t = None (the solver reports what it can).
+    ``nlp.constraints(x)`` are the stage's constraints and their Jacobian (g <= 0
+    feasible, scaled by ``g_scale``).  The smallest t with max g(x + t (1 - x)) <= 0 is
+    found by Newton steps on t from the derivatives of the violated rows along 1 - x
+    on log(1 + g) (``_log_violation``; each step aims ``OVERSHOOT`` beyond the linearised
+    root), refined by regula falsi when a step lands far past it; without derivatives,
+    or where the steps do not get there, by doubling from ``T0`` and bisection.  If even the full design (t = 1) is
+    infeasible, x is returned unchanged with t = None (the solver reports what it can).
     """
-    def gmax(t):
-        return float(np.max(nlp.constraints(x + t * (1.0 - x))[0])) / g_scale
+    d = 1.0 - x
 
-    if gmax(0.0) <= 0.0:
+    def at(t):
+        g, dg = nlp.constraints(x + t * d)
+        g = np.asarray(g, float).ravel() / g_scale
+        slope = None if dg is None else (np.asarray(dg, float) @ d).ravel() / g_scale
+        return g, slope
+
+    g, slope = at(0.0)
+    if g.max() <= 0.0:
         return x, 0.0
-    lo, hi = 0.0, T0
+    lo, g_lo, t = 0.0, g.max(), 0.0
+    for _ in range(NEWTON_STEPS):
+        step = _newton_step(g, slope)
+        if step is None:
+            break
+        t_new = min(1.0, t + (1.0 + OVERSHOOT) * step)
+        g, slope = at(t_new)
+        if g.max() <= 0.0:
+            return x + (hi := _refine(at, lo, g_lo, t_new, g.max())) * d, hi
+        if t_new >= 1.0:
+            return x, None
+        lo, g_lo, t = t_new, g.max(), t_new
+    return _bisect(lambda t: at(t)[0].max(), x, d, lo)
+
+
+def _log_violation(g):
+    """log(1 + g): a row's violation on the scale Newton's steps and the interpolation
+    work on (g = u_d^2 / u_lim^2 - 1 grows like an inverse power of the added material:
+    measured at 1 mm, Newton on g itself took 6-10 steps from g = 14...210)."""
+    return np.log1p(np.maximum(g, -1.0 + 1e-12))
+
+
+def _newton_step(g, slope):
+    """The smallest step that makes every violated row's linearised log(1 + g) <= 0
+    (None where a violated row does not decrease along the lift)."""
+    if slope is None:
+        return None
+    violated = g > 0.0
+    if np.any(slope[violated] >= 0.0):
+        return None
+    gv, sv = g[violated], slope[violated]
+    return float(np.max(-(1.0 + gv) * np.log1p(gv) / sv))
+
+
+def _refine(at, lo, g_lo, hi, g_hi):
+    """Regula falsi on [lo, hi] (g(lo) > 0 >= g(hi)) until lo is within RESOLUTION of hi
+    (at most BISECTIONS evaluations); the feasible end."""
+    g_lo, g_hi = _log_violation(g_lo), _log_violation(g_hi)
+    for _ in range(BISECTIONS):
+        if hi - lo <= RESOLUTION * hi:
+            break
+        t = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+        t = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+        g = _log_violation(at(t)[0].max())
+        if g > 0.0:
+            lo, g_lo = t, g
+        else:
+            hi, g_hi = t, g
+    return hi
+
+
+def _bisect(gmax, x, d, lo):
+    """Doubling from max(lo, T0) until feasible, then bisection: (x lifted, t)."""
+    lo, hi = lo, max(T0, 2.0 * lo)
     while gmax(hi) > 0.0:
         if hi >= 1.0:
             return x, None
@@ -49,4 +120,4 @@ def feasible_start(nlp, x, g_scale):
             lo = mid
         else:
             hi = mid
-    return x + hi * (1.0 - x), hi
+    return x + hi * d, hi

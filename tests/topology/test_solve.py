@@ -15,9 +15,9 @@ from robecolo_nlp.topology.targets import KTarget
 # outside as void, beta 1, 2, 4, 8, 16, 32 (the 1 mm continuation capped at 4 mm: 128 x
 # 1 mm / 4 mm), every stage from beta 2 started feasible, IPOPT with full steps and the
 # adaptive MMA-curvature Hessian (the default solver file), CHOLMOD; NLopt's MMA on the same
-# spec: 0.009130, 0.009201, 0.009327); cold starts at 4 mm land in different local optima,
+# spec: 0.009157, 0.009194, 0.009333); cold starts at 4 mm land in different local optima,
 # so the tolerances are those of the stopping rule
-REGRESSION = {2.0: 0.009142, 3.0: 0.009188, 5.0: 0.009151}
+REGRESSION = {2.0: 0.009153, 3.0: 0.009186, 5.0: 0.009152}
 
 
 @pytest.fixture(scope="module")

@@ -122,7 +122,23 @@ class LinearNLP:
 
     def constraints(self, x):
         self.evaluations += 1
-        return np.array([self.g_scale * (self.need - float(np.mean(x)))]), None
+        g = np.array([self.g_scale * (self.need - float(np.mean(x)))])
+        return g, np.full((1, x.size), -self.g_scale / x.size)
+
+
+class NoJacobianNLP(LinearNLP):
+    def constraints(self, x):
+        return super().constraints(x)[0], None
+
+
+class ConvexNLP(LinearNLP):
+    """g = g_scale (need^2 / mean(x)^2 - 1): convex and decreasing along the lift."""
+
+    def constraints(self, x):
+        self.evaluations += 1
+        m = float(np.mean(x))
+        g = np.array([self.g_scale * (self.need ** 2 / m ** 2 - 1.0)])
+        return g, np.full((1, x.size), -2.0 * self.g_scale * self.need ** 2 / m ** 3 / x.size)
 
 
 def test_feasible_start_lifts_only_an_infeasible_start_and_just_enough():
@@ -135,9 +151,17 @@ def test_feasible_start_lifts_only_an_infeasible_start_and_just_enough():
     assert 0.0 < t < 0.25
     assert np.mean(lifted) >= 0.5 - 1e-12          # feasible
     assert np.all(lifted >= x) and np.all(lifted <= 1.0) and lifted[2] == 1.0
-    # the smallest feasible lift is t* = 0.05 / 0.55; doubling brackets it in [hi / 2, hi]
-    # with hi <= 2 t*, and three bisections leave at most t* / 8 above it
+    # the smallest feasible lift is t* = 0.05 / 0.55: Newton steps on log(1 + g), each aimed
+    # 5 % beyond the linearised root, then regula falsi to within 1/8 of t
     t_star = 0.05 / 0.55
     assert t_star <= t <= t_star * (1 + 1 / 8) + 1e-12
     unchanged, t = feasible_start(LinearNLP(1.5), x, 10.0)   # not even the full design
     assert t is None and unchanged is x
+    # without a Jacobian: doubling from T0 and bisection, the same bracket
+    lifted, t = feasible_start(NoJacobianNLP(0.5), x, 10.0)
+    assert t_star <= t <= t_star * (1 + 1 / 8) + 1e-12
+    # a convex g: Newton from below, a few evaluations, never less than the root
+    nlp = ConvexNLP(0.5)
+    lifted, t = feasible_start(nlp, x, 10.0)
+    assert np.mean(lifted) >= 0.5 - 1e-12 and t <= t_star * (1 + 1 / 8) + 1e-12
+    assert nlp.evaluations <= 5
