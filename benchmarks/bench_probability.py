@@ -8,7 +8,7 @@ failures), on the eroded design (the one the constraint holds for) and on the
 part as cut.  Then, per level, the k whose design the same checker finds
 failing as often (k by bisection on log(fraction), each k warm-started from the
 nearest solved k), and the zz1R of both.  ``BENCH_P`` selects the levels,
-``BENCH_H`` the mesh size, ``BENCH_SOLVER`` the solver file, ``BENCH_DESIGN`` the
+``BENCH_H`` the mesh size, ``BENCH_SOLVER`` the solver file (default: the default topology solver file), ``BENCH_DESIGN`` the
 design the constraints hold for (``BENCH_K_ROUTE=0``: the probability route only) (``topology.constraint_design``: eroded | blueprint);
 the table is also written to ``BENCH_OUT`` (JSON, and a PNG of zz1R against the
 checked fraction) when set.
@@ -24,7 +24,7 @@ from dataclasses import replace
 import numpy as np
 
 from robecolo_nlp.checks.montecarlo import RobotDescription, run_montecarlo, samples_for
-from robecolo_nlp.solvers.config import load_solver_config
+from robecolo_nlp.solvers.config import DEFAULT_TOPOLOGY_SOLVER, load_solver_config
 from robecolo_nlp.spec import load_spec
 from robecolo_nlp.topology.design import LinkDesignModel, with_element_size
 from robecolo_nlp.topology.robot import Lengths
@@ -53,7 +53,7 @@ def main():
     spec = replace(spec, reliability=replace(spec.reliability, target="probability"),
                    topology=replace(spec.topology, constraint_design=os.environ.get(
                        "BENCH_DESIGN", spec.topology.constraint_design)))
-    cfg = load_solver_config(os.environ.get("BENCH_SOLVER", "mma.toml"))
+    cfg = load_solver_config(os.environ.get("BENCH_SOLVER", DEFAULT_TOPOLOGY_SOLVER))
     model = LinkDesignModel(spec, PAPER.l1)
     print(f"mesh {model.n} elements ({h * 1e3:g} mm); constraints on the "
           f"{model.constraint_design} design; solver {cfg.source}; checker seed "

@@ -45,6 +45,10 @@ def test_shipped_spec_loads(raw):
     (lambda d: d.__setitem__("extra_table", {}), ["unknown", "extra_table"]),
     (lambda d: d["topology"].__setitem__("filter_boundary", "mirror"),
      ["topology.filter_boundary", "'void'", "'normalised'"]),
+    (lambda d: d["topology"].__setitem__("divergence_max_g", 0.0),
+     ["topology.divergence_max_g", "> 0.0"]),
+    (lambda d: d["topology"].__setitem__("hessian", "exact"),
+     ["topology.hessian", "'adaptive'", "'diagonal'", "'lbfgs'"]),
     (lambda d: d["topology"].__setitem__("blas_threads", -1), ["topology.blas_threads", ">= 0"]),
 ])
 def test_bad_spec_names_the_field(raw, mutate, words):

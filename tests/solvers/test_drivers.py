@@ -92,3 +92,21 @@ def test_nlopt_outcome_has_the_same_fields(topology_coarse, paper_lengths):
                                                "dual_ftol_rel": 1e-10}}
     assert res.solver["options_sent"]["nlopt"]["maxeval"] == s.topology.max_iter_per_stage
     assert np.isfinite(res.zz1R_kgm2)
+
+
+def test_the_divergence_guard_stops_with_the_best_feasible_iterate():
+    """IPOPT's iteration callback with StopRule.divergence: after a feasible iterate, one
+    with max g / g_scale above the limit stops the solve, which keeps the feasible iterate
+    of lowest f; before any feasible iterate a large violation does not stop it."""
+    from robecolo_nlp.solvers.drivers import StagnationStop, StopRule
+
+    rule = StopRule(rel_change=0.0, window=10, feas_tol=1e-3, g_scale=2.0, divergence=10.0)
+    stop = StagnationStop(2, 1, rule)
+    x = [np.array([0.1 * i, 0.2]) for i in range(5)]
+    assert not stop._stop(x[0], np.array([5.0]), np.array([100.0]))   # infeasible start
+    assert not stop._stop(x[1], np.array([4.0]), np.array([0.0]))     # feasible
+    assert not stop._stop(x[2], np.array([3.0]), np.array([0.001]))   # feasible, lower f
+    assert not stop._stop(x[3], np.array([2.0]), np.array([19.0]))    # 9.5 <= 10
+    assert stop._stop(x[4], np.array([1.0]), np.array([21.0]))        # 10.5 > 10
+    assert stop.diverged and not stop.stopped
+    assert stop.best[0] == 3.0 and np.array_equal(stop.best[1], x[2])

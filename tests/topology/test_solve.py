@@ -250,3 +250,29 @@ def test_result_reads_back_equal(solved, tmp_path):
     assert back.to_dict() == {**res.to_dict(), "densities_file": "t.npz"}
     assert back.lengths == res.lengths and back.loads_N == res.loads_N
     assert (tmp_path / "t.npz").exists()
+
+
+def test_adaptive_asymptotes_follow_mma_rule():
+    """topology.hessian = "adaptive": s_j x 0.7 where x_j reversed, x 1.2 (up to the first
+    distance) where it kept its direction, unchanged where it did not move; the curvature
+    2 |d| / s follows."""
+    nlp = TopologyNLP.__new__(TopologyNLP)
+    nlp.adaptive, nlp.asymptote, nlp._asymptotes, nlp._iterates = True, 0.5, None, []
+    for x in ([0.5, 0.5, 0.5], [0.6, 0.6, 0.5], [0.5, 0.7, 0.5], [0.6, 0.8, 0.5]):
+        nlp.track_asymptotes(np.array(x))
+    nlp.track_asymptotes(np.array([0.6, 0.8, 0.5]))      # the same iterate again: no update
+    np.testing.assert_allclose(nlp._asymptotes, [0.5 * 0.7 * 0.7, 0.5, 0.5])
+    nlp._df = np.array([1.0, -2.0, 0.0])
+    h = nlp.mma_curvature(1.0, np.zeros(0), None)
+    np.testing.assert_allclose(h[:2], 2.0 / nlp._asymptotes[:2] * np.array([1.0, 2.0]))
+
+
+def test_coarse_meshes_cap_the_final_beta(spec):
+    from robecolo_nlp.topology.design import with_element_size
+
+    full = spec.topology.beta_continuation
+    assert with_element_size(spec, spec.topology.element_size_m).topology.beta_continuation == full
+    assert with_element_size(spec, 0.0005).topology.beta_continuation == full
+    cap = full[-1] * spec.topology.element_size_m / 0.004
+    coarse = with_element_size(spec, 0.004).topology.beta_continuation
+    assert coarse == tuple(b for b in full if b <= cap) and coarse[-1] <= cap < full[-1]
