@@ -110,7 +110,7 @@ def main():
         target, n = r["eroded"]["fraction"], r["samples"]
         lo, hi = 1.0, 8.0
         pts = []
-        for k in (2.0, 3.0, 4.0, 5.0, 6.0):   # a bracket first, on the warm chain
+        for k in (2.0, 3.0, 4.0, 5.0, 6.0, 8.0):   # a bracket first, on the warm chain
             res, wall, (bad, f, ci) = k_design(k, n)
             pts.append((k, f, res.zz1R_kgm2, wall))
             if f <= target:
@@ -118,6 +118,8 @@ def main():
                 break
             lo = k
         for _ in range(6):   # regula falsi on log(fraction) within the bracket
+            if not (any(t[0] == lo for t in pts) and any(t[0] == hi for t in pts)):
+                break   # no bracket: k = 2 already meets the fraction, or k = 8 does not
             (k0, f0), (k1, f1) = [(k, f) for k, f, _, _ in pts if k == lo][0], \
                 [(k, f) for k, f, _, _ in pts if k == hi][0]
             if f0 <= 0 or (f1 > 0 and abs(math.log(f1 / target)) < 0.1):
