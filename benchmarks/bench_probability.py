@@ -124,11 +124,11 @@ def main():
                 [(k, f) for k, f, _, _ in pts if k == hi][0]
             if f0 <= 0 or (f1 > 0 and abs(math.log(f1 / target)) < 0.1):
                 break
-            if f1 > 0:
+            if f1 > 0 and f1 != f0:
                 k = k0 + (k1 - k0) * (math.log(f0) - math.log(target)) / \
                     (math.log(f0) - math.log(f1))
                 k = min(max(k, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
-            else:   # no failure seen at hi: halve the bracket
+            else:   # no failure seen at hi, or the same fraction at both ends: halve it
                 k = 0.5 * (lo + hi)
             res, wall, (bad, f, ci) = k_design(k, n)
             pts.append((k, f, res.zz1R_kgm2, wall))

@@ -19,13 +19,20 @@ from contextlib import contextmanager, nullcontext
 
 
 def _casadi_openblas():
-    """casadi's bundled OpenBLAS (ctypes), or None where casadi has none."""
+    """casadi's bundled OpenBLAS (ctypes), or None where casadi has none.
+
+    Opened by its soname's file (``.so.0``), the one IPOPT and MUMPS link to: the wheel's
+    ``.so`` is a separate copy, which, opened after IPOPT is loaded, would be a second
+    library with its own threads (found in review: the limit then missed MUMPS)."""
     try:
         import casadi
     except ImportError:   # pragma: no cover - casadi is a dependency
         return None
-    path = os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas.so")
-    if not os.path.exists(path):
+    folder = os.path.dirname(casadi.__file__)
+    path = next((os.path.join(folder, name) for name in
+                 ("libcasadi-tp-openblas.so.0", "libcasadi-tp-openblas.so")
+                 if os.path.exists(os.path.join(folder, name))), None)
+    if path is None:
         return None
     try:
         lib = ctypes.CDLL(path)

@@ -36,11 +36,34 @@ def test_solve_topology_runs_with_the_spec_setting(monkeypatch, spec):
     assert seen["threads"] and all(n == spec.topology.blas_threads for n in seen["threads"])
 
 
+CHECK_AFTER_IPOPT = """
+import casadi as ca
+x = ca.MX.sym("x", 2)
+ca.nlpsol("s", "ipopt", {"x": x, "f": ca.sumsqr(x - 1)},
+          {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})(x0=[0, 0])
+from robecolo_nlp.threads import blas_threads, casadi_blas_threads
+before = casadi_blas_threads()
+with blas_threads(1):
+    inside = casadi_blas_threads()
+with open("/proc/self/maps") as fh:
+    copies = {line.split()[-1] for line in fh if "libcasadi-tp-openblas" in line}
+print(before, inside, casadi_blas_threads(), len(copies))
+"""
+
+
 def test_casadi_openblas_is_limited_and_restored():
-    """casadi's bundled OpenBLAS (MUMPS's, inside IPOPT), which threadpoolctl cannot see."""
-    before = casadi_blas_threads()
-    if before is None:
+    """casadi's bundled OpenBLAS (MUMPS's, inside IPOPT), which threadpoolctl cannot see:
+    in a fresh process where IPOPT has already run, the limit reaches the copy IPOPT uses
+    (one copy mapped), and is restored."""
+    import os
+    import subprocess
+    import sys
+
+    if casadi_blas_threads() is None:
         pytest.skip("this casadi bundles no OpenBLAS")
-    with blas_threads(1):
-        assert casadi_blas_threads() == 1
-    assert casadi_blas_threads() == before
+    if not os.path.exists("/proc/self/maps"):
+        pytest.skip("needs /proc/self/maps")
+    out = subprocess.run([sys.executable, "-c", CHECK_AFTER_IPOPT], capture_output=True,
+                         text=True, check=True).stdout.split()
+    before, inside, after, copies = (int(v) for v in out[-4:])
+    assert inside == 1 and after == before and copies == 1

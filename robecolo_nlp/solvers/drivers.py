@@ -236,9 +236,9 @@ class CasadiDriver(Driver):
         if stop is not None and stop.stopped:
             status, success = "Stagnation_Stop", True
         diverged = stop is not None and stop.diverged
-        if diverged:   # the best feasible iterate, not the diverged one
-            status, success = "Diverged", False
-            res = dict(res, x=ca.DM(stop.best[1]))
+        if diverged:   # the best feasible iterate, not the diverged one (whose multipliers
+            status, success = "Diverged", False      # belong to no point returned: none)
+            res = dict(res, x=ca.DM(stop.best[1]), lam_x=None, lam_g=None)
         # CasADi times every function the solver calls; the rest is the solver's own work
         timing = {k[len("t_wall_"):]: float(v) for k, v in stats.items()
                   if k.startswith("t_wall_") and isinstance(v, (int, float))}
@@ -246,9 +246,11 @@ class CasadiDriver(Driver):
         timing["solve"] = wall - (t1 - t0)
         counts = {k[len("n_call_"):]: int(v) for k, v in stats.items()
                   if k.startswith("n_call_") and isinstance(v, (int, float))}
-        x, lam_x, lam_g = (np.asarray(res[k]).ravel() for k in ("x", "lam_x", "lam_g"))
+        x, lam_x, lam_g = (None if res[k] is None else np.asarray(res[k]).ravel()
+                           for k in ("x", "lam_x", "lam_g"))
         if lift is not None:
-            x, lam_x, lam_g = lift.design(x), lift.design(lam_x), lift.rows(lam_g)
+            x, lam_g = lift.design(x), lift.rows(lam_g)
+            lam_x = None if lam_x is None else lift.design(lam_x)
         return SolveOutcome(
             x=x, status=status, success=success,
             iterations=int(stats.get("iter_count", -1)), wall_s=wall,

@@ -115,27 +115,28 @@ MIN_FEATURE_ELEMENTS = 2.5 * 0.9425
 
 
 def with_element_size(spec, h):
-    """The spec at another mesh size (quick runs and tests on coarse meshes): feature sizes
-    the mesh cannot resolve are raised to ``MIN_FEATURE_ELEMENTS`` elements, and on a
-    coarser mesh than the spec's the projection sharpness is capped at the spec's final
-    beta times (spec's element size / h).
-
-    Why the cap (docs/MODEL.md section 10): the fewer elements a filter radius spans, the
-    more one element's density moves the eroded design at a given beta; measured with
-    IPOPT's full steps on the paper's lengths, the final beta of 128 converged at 1 mm
-    (k = 2...5), diverged at 2 mm (a member of the eroded design broke within 1-15
-    iterations, max g / g_scale up to 1e7) and converged with 64; at 4 mm 64 and 90
-    diverged and 32 converged."""
+    """The spec at another mesh size; feature sizes the mesh cannot resolve are raised to
+    ``MIN_FEATURE_ELEMENTS`` elements (quick runs and tests on coarse meshes)."""
     t = spec.topology
     floor = MIN_FEATURE_ELEMENTS * h
-    beta = t.beta_continuation
-    if h > t.element_size_m:
-        cap = beta[-1] * t.element_size_m / h
-        beta = tuple(b for b in beta if b <= cap * (1 + 1e-9)) or beta[:1]
     return replace(spec, topology=replace(t, element_size_m=h,
                                           min_member_m=max(t.min_member_m, floor),
-                                          min_hole_m=max(t.min_hole_m, floor),
-                                          beta_continuation=beta))
+                                          min_hole_m=max(t.min_hole_m, floor)))
+
+
+def beta_stages(t):
+    """The projection sharpnesses solved: those of ``topology.beta_continuation`` with
+    beta x element size <= ``topology.beta_element_limit_m`` (at least the first).
+
+    Why (docs/MODEL.md section 10.0): the fewer elements a filter radius spans, the more
+    one element's density moves the eroded design at a given beta; measured with IPOPT's
+    full steps on the paper's lengths, a final beta of 128 converged at 1 mm (k = 2...5),
+    diverged at 2 mm (a member of the eroded design broke within 1-15 iterations, max g /
+    g_scale up to 1e7) and converged there with 64; at 4 mm 64 and 90 diverged and 32
+    converged.  The default limit, 0.128 m, keeps 128 at 1 mm, 64 at 2 mm, 32 at 4 mm."""
+    cap = t.beta_element_limit_m / t.element_size_m
+    kept = tuple(b for b in t.beta_continuation if b <= cap * (1 + 1e-9))
+    return kept or tuple(t.beta_continuation[:1])
 
 
 @dataclass

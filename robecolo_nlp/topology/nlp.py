@@ -10,9 +10,12 @@ Variables x: densities of the design (non-passive) elements.  One FE
 factorisation per distinct x (cached) serves the value and the Jacobian of g
 at every configuration in q* and all four moduli.  IPOPT reads the functions
 as CasADi Callbacks with exact first derivatives and, with
-``topology.hessian = "diagonal"``, a diagonal positive-definite Hessian of the
-Lagrangian (the convex separable curvature of MMA's approximation, Svanberg
-1987), so that its KKT system stays sparse.
+``topology.hessian = "adaptive"`` (the default) or ``"diagonal"``, a diagonal
+positive-definite Hessian of the Lagrangian (the convex separable curvature of
+MMA's approximation, Svanberg 1987), so that its KKT system stays sparse; with
+"adaptive" its asymptotes follow MMA's update rule (``track_asymptotes``), which
+keeps IPOPT's steps, taken without a line search, from oscillating
+(docs/MODEL.md section 10.0).
 
 ``topology.formulation = "lifted"`` (the default) hands IPOPT the three
 compliance numbers as variables s = c / c_ref of their own: 3 dense equality
@@ -369,7 +372,7 @@ violation (with w = 1, IPOPT kept G(s) <= 0 while x drifted from s: max g 4e4 at
     g depends on x only through c (``targets``), so this is the same problem; IPOPT's
     KKT matrix has the 3 dense rows for any m instead of m.  Hessian of the
     Lagrangian: in x the convex separable MMA curvature of f and of the three C_k with
-    their multipliers nu_k; in s the 3 x 3 sum_i lam_i d2 G_i / ds2 (central differences
+    their multipliers nu_k; in s the 3 x 3 sum_i lam_i d2 G_i / ds2 (forward differences
     of dG/ds, projected on the positive semi-definite cone)."""
 
     FD_STEP = 1e-5   # relative step of the s-Hessian's differences

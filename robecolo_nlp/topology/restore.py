@@ -109,7 +109,7 @@ def _refine(at, lo, g_lo, hi, g_hi):
 
 def _bisect(gmax, x, d, lo):
     """Doubling from max(lo, T0) until feasible, then bisection: (x lifted, t)."""
-    lo, hi = lo, max(T0, 2.0 * lo)
+    lo, hi = lo, min(1.0, max(T0, 2.0 * lo))
     while gmax(hi) > 0.0:
         if hi >= 1.0:
             return x, None

@@ -18,7 +18,7 @@ from ..errors import SolveError, check_interrupt
 from ..solvers.config import merged
 from ..solvers.drivers import StopRule, make_driver
 from ..threads import blas_threads
-from .design import LinkDesignModel
+from .design import LinkDesignModel, beta_stages
 from .nlp import Profile, TopologyNLP
 from .part import analyse_part
 from .restore import feasible_start
@@ -29,7 +29,7 @@ from .targets import KTarget
 
 def continuation_stages(t):
     """(SIMP penalty, projection beta) per stage: penalties at the first beta, then the betas."""
-    beta = t.beta_continuation
+    beta = beta_stages(t)
     return [(p, beta[0]) for p in t.continuation] + [(t.continuation[-1], b) for b in beta[1:]]
 
 
@@ -104,7 +104,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     # gradient is O(1) for the objective and the constraints alike
     scale, g_scale = nd / zz1_full, float(nd)
     stop_rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale,
-                         divergence=t.divergence_max_g)
+                         divergence=t.divergence_max_g or None)   # 0: no guard
     # IPOPT's filter accepts a violation up to theta_max_fact max(1, theta(x0)) (the sum of
     # the rows' violations; default factor 1e4): here the constraint margin in g's units,
     # independent of the mesh (docs/MODEL.md section 10)
@@ -139,7 +139,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             # stage is solved until the stopping rule or the iteration limit
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
-            # MMA from an infeasible start can wreck the design (restore.py): lift it first
+            # an infeasible start costs IPOPT's full steps ~100 iterations, and can wreck
+            # NLopt's MMA (restore.py): lift it first
             if beta >= t.feasible_start_beta:
                 t_lift, n_lift = time.perf_counter(), nlp.evaluations
                 x, lift = feasible_start(nlp, x, g_scale)
@@ -330,7 +331,8 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
               "element_size_m": t.element_size_m},
         simp={"penalty": t.continuation[-1], "continuation": list(t.continuation),
               "rho_min": t.rho_min, "filter_radius_m": ls.radius_m,
-              "beta_continuation": list(t.beta_continuation), "beta_final": beta},
+              "beta_continuation": list(beta_stages(t)), "beta_final": beta,
+              "beta_listed": list(t.beta_continuation)},
         link_domain={"shape": "stadium", "width_m": t.link_width_m,
                      "hole_diameter_m": t.hole_diameter_m, "ring_width_m": t.ring_width_m,
                      "thickness_m": t.thickness_m},

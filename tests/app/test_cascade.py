@@ -48,3 +48,12 @@ def test_quick_run_writes_every_stage(quick_run):
         mc = json.loads((quick_run / f"montecarlo_k{k}.json").read_text())
         assert mc["link_compliance_of"] == "part"
     assert "## Monte Carlo" in (quick_run / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_quick_run_zz1r_is_non_decreasing_in_k(quick_run):
+    """The sweep's monotone pass (a design for a higher k satisfies every lower k): the
+    kept zz1R never falls as k grows."""
+    zz1r = [json.loads((quick_run / f"topology_k{k}.json").read_text())["zz1R_kgm2"]
+            for k in (2, 3, 4, 5)]
+    assert all(a <= b for a, b in zip(zz1r, zz1r[1:])), zz1r

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from robecolo_nlp.solvers.config import load_solver_config
-from robecolo_nlp.topology.design import LinkDesignModel
+from robecolo_nlp.topology.design import LinkDesignModel, beta_stages
 from robecolo_nlp.topology.nlp import TopologyNLP
 from robecolo_nlp.topology.result import TopologyResult
 from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
@@ -41,19 +41,6 @@ def test_coarse_solve_regression(solved):
         assert solved[k].zz1_kgm2 == pytest.approx(ref, rel=0.02), k
 
 
-def test_a_design_for_a_higher_k_satisfies_every_lower_k(solved, coarse, spec, PAPER):
-    """What the sweep's monotone pass rests on (u_d = E|u| + k sigma|u| grows with k):
-    the k = 5 design holds u_max for k = 2 and 3 on the whole grid, with the larger margin.
-    (Cold solves land in different local optima: their zz1R need not grow with k.)"""
-    s, _ = coarse
-    robot = RobotData.from_spec(s, PAPER)
-    grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
-    cu = solved[5.0].link_compliance_unit
-    c = (cu[0, 0], cu[0, 1], cu[1, 1])
-    worst = [robot.ud_grid(grid, c, k).max() for k in (2.0, 3.0, 5.0)]
-    assert worst[0] < worst[1] < worst[2] <= spec.requirements.u_max_m * (1 + 1e-3)
-
-
 def test_constraints_hold_on_the_whole_grid_at_the_returned_design(solved, coarse, spec, PAPER):
     s, model = coarse
     robot = RobotData.from_spec(s, PAPER)
@@ -80,7 +67,8 @@ def test_result_values_follow_from_the_spec(solved, coarse, PAPER):
     assert data["zz1_kgm2"] == pytest.approx(float(model.element_inertia @ rt), rel=1e-12)
     assert data["link_mass_kg"] == pytest.approx(720 * 0.05 * 0.004 ** 2 * rt.sum(), rel=1e-12)
     # the compliance written is C1 / E_mean, C1 the unit-modulus FE compliance at the design
-    beta = s.topology.beta_continuation[-1]
+    beta = data["simp"]["beta_final"]
+    assert beta == beta_stages(s.topology)[-1]
     _, _, c1 = model.compliance(solved[3.0].rho[model.active], 3.0, beta, sensitivities=False)
     np.testing.assert_allclose(data["link_compliance"]["matrix"], c1 / 12772e6, rtol=1e-12)
     assert data["verification"]["grid_points"] == 41 * 11
@@ -258,21 +246,29 @@ def test_adaptive_asymptotes_follow_mma_rule():
     2 |d| / s follows."""
     nlp = TopologyNLP.__new__(TopologyNLP)
     nlp.adaptive, nlp.asymptote, nlp._asymptotes, nlp._iterates = True, 0.5, None, []
-    for x in ([0.5, 0.5, 0.5], [0.6, 0.6, 0.5], [0.5, 0.7, 0.5], [0.6, 0.8, 0.5]):
+    # x_0 reverses, reverses, then keeps its direction twice; x_1 keeps it (at the upper
+    # clip 0.5 from the start); x_2 never moves
+    for x in ([0.5, 0.5, 0.5], [0.6, 0.6, 0.5], [0.5, 0.7, 0.5], [0.6, 0.8, 0.5],
+              [0.7, 0.9, 0.5], [0.8, 0.95, 0.5]):
         nlp.track_asymptotes(np.array(x))
-    nlp.track_asymptotes(np.array([0.6, 0.8, 0.5]))      # the same iterate again: no update
-    np.testing.assert_allclose(nlp._asymptotes, [0.5 * 0.7 * 0.7, 0.5, 0.5])
+    nlp.track_asymptotes(np.array([0.8, 0.95, 0.5]))     # the same iterate again: no update
+    np.testing.assert_allclose(nlp._asymptotes, [0.5 * 0.7 * 0.7 * 1.2 * 1.2, 0.5, 0.5])
     nlp._df = np.array([1.0, -2.0, 0.0])
     h = nlp.mma_curvature(1.0, np.zeros(0), None)
     np.testing.assert_allclose(h[:2], 2.0 / nlp._asymptotes[:2] * np.array([1.0, 2.0]))
 
 
 def test_coarse_meshes_cap_the_final_beta(spec):
-    from robecolo_nlp.topology.design import with_element_size
+    """Only the listed beta with beta x element size <= topology.beta_element_limit_m: the
+    whole list at 1 mm and finer, up to 64 at 2 mm and 32 at 4 mm, whatever set the mesh."""
+    from dataclasses import replace
 
-    full = spec.topology.beta_continuation
-    assert with_element_size(spec, spec.topology.element_size_m).topology.beta_continuation == full
-    assert with_element_size(spec, 0.0005).topology.beta_continuation == full
-    cap = full[-1] * spec.topology.element_size_m / 0.004
-    coarse = with_element_size(spec, 0.004).topology.beta_continuation
-    assert coarse == tuple(b for b in full if b <= cap) and coarse[-1] <= cap < full[-1]
+    from robecolo_nlp.topology.design import beta_stages, with_element_size
+
+    t = spec.topology
+    assert beta_stages(t) == t.beta_continuation and t.beta_continuation[-1] == 128.0
+    assert beta_stages(with_element_size(spec, 0.0005).topology) == t.beta_continuation
+    assert beta_stages(with_element_size(spec, 0.002).topology)[-1] == 64.0
+    assert beta_stages(with_element_size(spec, 0.004).topology) == (1, 2, 4, 8, 16, 32)
+    assert beta_stages(replace(t, element_size_m=0.004)) == (1, 2, 4, 8, 16, 32)
+    assert beta_stages(replace(t, element_size_m=0.2)) == (1.0,)   # at least the first
