@@ -287,6 +287,9 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
 
     set_stage("writing the summary")
     summary["stages"] = dict(stages.summary)
+    # verified but not converged topology solves: the run completes, and does not pass
+    summary["unconverged"] = [f"{target_text(r)} ({r.solver['status']})" for r in topo
+                              if not r.solver.get("converged", True)]
     summary["wall_s"] = time.perf_counter() - t_all
     write_text(out / "summary.md", _markdown(paper, lengths, summary, topo_data, mc_data))
     write_json(out / "summary.json", summary)

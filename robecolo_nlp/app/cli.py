@@ -258,12 +258,13 @@ def cmd_solve_topology(args):
         shapes.append((text, res.rho_physical, res.part, res.outline_mm))
     if args.plot and shapes:
         link_shapes(model.mesh, shapes, args.plot)
-    if unconverged and not failed:
-        print(f"feasible but not converged: {', '.join(unconverged)}")
     if failed:
         raise SolveError(f"design not satisfied on the verification grid for "
                          f"{', '.join(failed)}; no result written for "
                          f"{'it' if len(failed) == 1 else 'them'}")
+    if unconverged:   # verified, written, but the solver did not converge: not a pass
+        raise SolveError(f"not converged: {', '.join(unconverged)}; the results (verified "
+                         f"on the grid) are written")
     return EXIT_OK
 
 
@@ -349,6 +350,9 @@ def cmd_run(args):
     finally:
         if runner is not None:
             runner.close()
+    if summary and summary.get("unconverged"):
+        raise SolveError(f"topology not converged: {', '.join(summary['unconverged'])}; the "
+                         f"cascade's results (verified designs) are written")
     return EXIT_OK if summary else EXIT_SOLVE
 
 

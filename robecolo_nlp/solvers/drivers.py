@@ -129,6 +129,7 @@ class StagnationStop(ca.Callback):
         self.max_g = max_g   # x -> max g / g_scale, when IPOPT's g are not the problem's
         self.objectives, self.stopped, self.diverged = [], False, False
         self.best = None     # (f, x) of the feasible iterate of lowest f
+        self.last_feasible = None
         self.construct("stagnation_stop", {})
 
     def get_n_in(self):
@@ -172,6 +173,7 @@ class StagnationStop(ca.Callback):
         else:
             violation = float(np.max(g)) / r.g_scale if np.size(g) else -np.inf
         feasible = violation <= r.feas_tol
+        self.last_feasible = feasible
         if feasible and (self.best is None or f[0] < self.best[0]):
             self.best = (float(f[0]), x)
         if r.divergence is not None and self.best is not None and violation > r.divergence:
@@ -238,6 +240,12 @@ class CasadiDriver(Driver):
         diverged = stop is not None and stop.diverged
         if diverged:   # the best feasible iterate, not the diverged one (whose multipliers
             status, success = "Diverged", False      # belong to no point returned: none)
+            res = dict(res, x=ca.DM(stop.best[1]), lam_x=None, lam_g=None)
+        elif stop is not None and not success and stop.best is not None and \
+                stop.last_feasible is False:
+            # an iteration limit (or another stop) on an infeasible iterate after feasible
+            # ones: full steps (no line search) need not end feasible; the best is kept
+            status = f"{status} (best feasible iterate)"
             res = dict(res, x=ca.DM(stop.best[1]), lam_x=None, lam_g=None)
         # CasADi times every function the solver calls; the rest is the solver's own work
         timing = {k[len("t_wall_"):]: float(v) for k, v in stats.items()

@@ -119,3 +119,25 @@ def test_probability_design_end_to_end(tmp_path, capsys):
     seed = str(data["reliability"]["seed"])
     assert main(["montecarlo", "--design", str(out), "--seed", seed]) == 2
     assert "optimiser" in capsys.readouterr().err
+
+
+def test_an_unconverged_topology_solve_is_written_and_exits_3(tmp_path, capsys):
+    """A verified design whose solver did not converge (here: no stagnation test, 30
+    iterations in the last stage, 4 mm) is written, named with its status, and the command
+    exits 3: an unconverged solve is not a pass."""
+    from robecolo_nlp.files import shipped_file
+
+    text = Path(shipped_file("problems", "robecolo.toml")).read_text()
+    assert "stop_rel_change = 1e-3 " in text and "max_iter_per_stage = 200 " in text
+    text = text.replace("stop_rel_change = 1e-3 ", "stop_rel_change = 0.0 ", 1)
+    text = text.replace("max_iter_per_stage = 200 ", "max_iter_per_stage = 30 ", 1)
+    spec = tmp_path / "spec.toml"
+    spec.write_text(text)
+    out = tmp_path / "t.json"
+    assert main(["solve-topology", "--spec", str(spec), "--lengths", "paper", "--k", "3",
+                 "--element-size", "0.004", "--out", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert "not converged" in err and "Maximum_Iterations_Exceeded" in err
+    data = json.loads(out.read_text())
+    assert data["verification"]["satisfied"] and not data["solver"]["converged"]
+    assert data["solver"]["status"].startswith("Maximum_Iterations_Exceeded")
