@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import ctypes
 import os
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager
+from functools import lru_cache
 
 
+@lru_cache(maxsize=1)
 def _casadi_openblas():
     """casadi's bundled OpenBLAS (ctypes), or None where casadi has none.
 
@@ -68,8 +70,7 @@ def blas_threads(n: int):
     """A context limiting every loaded BLAS (numpy's, cvxopt's, casadi's) to ``n``
     threads (n = 0: no limit set)."""
     if not n:
-        with nullcontext():
-            yield
+        yield
         return
     from threadpoolctl import threadpool_limits
 

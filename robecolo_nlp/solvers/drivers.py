@@ -60,10 +60,14 @@ class StopRule:
     g_scale: float = 1.0
     divergence: float | None = None
 
+    def violation(self, g):
+        """max g / g_scale (no rows: -inf)."""
+        g = np.asarray(g, float).ravel()
+        return float(np.max(g)) / self.g_scale if g.size else -np.inf
+
     def feasible(self, g):
         """max g / g_scale <= feas_tol (no rows: feasible)."""
-        g = np.asarray(g, float).ravel()
-        return g.size == 0 or float(np.max(g)) / self.g_scale <= self.feas_tol
+        return self.violation(g) <= self.feas_tol
 
     def stagnant(self, objectives):
         """The last f moved by at most rel_change (relative) from the one ``window``
@@ -116,6 +120,12 @@ class Driver:
         raise NotImplementedError
 
 
+def buffer_array(view):
+    """A CasADi Callback buffer (memoryview of doubles, ``eval_buffer``) as a NumPy array,
+    without copying."""
+    return np.frombuffer(view, dtype=np.float64)
+
+
 class StagnationStop(ca.Callback):
     """IPOPT iteration callback implementing a StopRule.
 
@@ -158,9 +168,8 @@ class StagnationStop(ca.Callback):
         return True
 
     def eval_buffer(self, arg, res):
-        out = np.frombuffer(res[0], dtype=np.float64)
-        out[0] = 1.0 if self._stop(*(np.frombuffer(arg[i], dtype=np.float64).copy()
-                                     for i in range(3))) else 0.0
+        buffer_array(res[0])[0] = 1.0 if self._stop(*(buffer_array(arg[i]).copy()
+                                                      for i in range(3))) else 0.0
         return 0
 
     def _stop(self, x, f, g):
@@ -168,10 +177,7 @@ class StagnationStop(ca.Callback):
             return True
         r = self.rule
         self.objectives.append(float(f[0]))
-        if self.max_g is not None:
-            violation = self.max_g(x)
-        else:
-            violation = float(np.max(g)) / r.g_scale if np.size(g) else -np.inf
+        violation = self.max_g(x) if self.max_g is not None else r.violation(g)
         feasible = violation <= r.feas_tol
         self.last_feasible = feasible
         if feasible and (self.best is None or f[0] < self.best[0]):
@@ -238,14 +244,16 @@ class CasadiDriver(Driver):
         if stop is not None and stop.stopped:
             status, success = "Stagnation_Stop", True
         diverged = stop is not None and stop.diverged
-        if diverged:   # the best feasible iterate, not the diverged one (whose multipliers
-            status, success = "Diverged", False      # belong to no point returned: none)
-            res = dict(res, x=ca.DM(stop.best[1]), lam_x=None, lam_g=None)
+        if diverged:
+            status, success = "Diverged", False
         elif stop is not None and not success and stop.best is not None and \
                 stop.last_feasible is False:
             # an iteration limit (or another stop) on an infeasible iterate after feasible
-            # ones: full steps (no line search) need not end feasible; the best is kept
+            # ones: full steps (no line search) need not end feasible
             status = f"{status} (best feasible iterate)"
+        if diverged or status.endswith("(best feasible iterate)"):
+            # the best feasible iterate instead of the last; the multipliers belong to no
+            # point returned: none
             res = dict(res, x=ca.DM(stop.best[1]), lam_x=None, lam_g=None)
         # CasADi times every function the solver calls; the rest is the solver's own work
         timing = {k[len("t_wall_"):]: float(v) for k, v in stats.items()

@@ -168,7 +168,6 @@ class LinkDesignModel:
         self.mesh = self.fe.mesh
         n = self.mesh.n_elements
         self.passive = self.mesh.passive
-        self.filter_boundary = t.filter_boundary
         self.active = np.nonzero(~self.passive)[0]   # design variables: non-passive elements
         # the cone filter of fe.link.density_filter as a grid convolution (FFT); passive
         # (solid ring) elements keep filtered density 1; P(1) = 1 in every projection

@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import check_interrupt
-from ..solvers.drivers import Problem
+from ..solvers.drivers import Problem, buffer_array
 
 
 def worst_configurations(ud, existing, per_load=2, tol=1e-9, u_max=None):
@@ -212,11 +212,6 @@ class TopologyNLP:
         return problem
 
 
-def _buffer(view):
-    """A CasADi buffer (memoryview of doubles) as a NumPy array, without copying."""
-    return np.frombuffer(view, dtype=np.float64)
-
-
 class NumericFunction(ca.Callback):
     """x -> y computed in Python, with its exact Jacobian (also Python).
 
@@ -248,7 +243,8 @@ class NumericFunction(ca.Callback):
     def eval_buffer(self, arg, res):
         check_interrupt()
         # a copy: the callee may keep x, and CasADi reuses its buffers
-        _buffer(res[0])[:] = np.asarray(self.value(_buffer(arg[0]).copy()), float).ravel()
+        value = self.value(buffer_array(arg[0]).copy())
+        buffer_array(res[0])[:] = np.asarray(value, float).ravel()
         return 0
 
     def has_jacobian(self):
@@ -280,9 +276,10 @@ class NumericFunction(ca.Callback):
 
             def eval_buffer(self, arg, res):
                 check_interrupt()
-                jac = np.asarray(outer.jacobian(_buffer(arg[0]).copy()), float)
+                jac = np.asarray(outer.jacobian(buffer_array(arg[0]).copy()), float)
                 # CasADi's nonzeros are column-major: the (n, m) C-order view is J^T
-                _buffer(res[0]).reshape(outer.n, outer.m)[:] = jac.reshape(outer.m, outer.n).T
+                buffer_array(res[0]).reshape(outer.n, outer.m)[:] = \
+                    jac.reshape(outer.m, outer.n).T
                 return 0
 
         self._jacobian = Jacobian()  # CasADi keeps no reference to it
@@ -323,9 +320,9 @@ class HessianCallback(ca.Callback):
 
     def eval_buffer(self, arg, res):
         check_interrupt()
-        h = self.evaluate(_buffer(arg[0]).copy(), float(_buffer(arg[2])[0]),
-                          _buffer(arg[3]).copy())
-        _buffer(res[0])[:] = h
+        h = self.evaluate(buffer_array(arg[0]).copy(), float(buffer_array(arg[2])[0]),
+                          buffer_array(arg[3]).copy())
+        buffer_array(res[0])[:] = h
         return 0
 
 

@@ -42,9 +42,9 @@ def feasible_start(nlp, x, g_scale):
     found by Newton steps on t from the derivatives of the violated rows along 1 - x
     on log(1 + g) (``_log_violation``; each step aims ``OVERSHOOT`` beyond the linearised
     root), refined by regula falsi when a step lands far past it; without derivatives,
-    or where the steps do not get there, by doubling from ``T0`` and bisection.  If even the full design (t = 1) is
-    infeasible, x is returned unchanged with t = None (the solver reports what it can).
-    """
+    or where the steps do not get there, by doubling from ``T0`` and bisection.  If even
+    the full design (t = 1) is infeasible, x is returned unchanged with t = None (the
+    solver reports what it can)."""
     d = 1.0 - x
 
     def at(t):

@@ -107,8 +107,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                          divergence=t.divergence_max_g or None)   # 0: no guard
     # IPOPT's filter accepts a violation up to theta_max_fact max(1, theta(x0)) (the sum of
     # the rows' violations; default factor 1e4): here the constraint margin in g's units,
-    # independent of the mesh (docs/MODEL.md section 10)
-    filter_limit = merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
+    # independent of the mesh (docs/MODEL.md section 10); and IPOPT's full steps
+    ipopt_defaults = merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
                           FULL_STEPS)
     p_last, b_last = stages[-1]
 
@@ -150,7 +150,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                 lift = None
             # a stage from a previous design: IPOPT's primal warm start (the file wins)
             primal = rnd > 0 or stage > 0 or warm is not None or rho0 is not None
-            defaults = merged(filter_limit, WARM_START if start else
+            defaults = merged(ipopt_defaults, WARM_START if start else
                               PRIMAL_WARM_START if primal else {})
             out = driver.solve(nlp.as_problem(t.hessian, t.formulation), x, max_iter=cap,
                                stop_rule=stop_rule, warm=start, defaults=defaults)
@@ -168,7 +168,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                 out = driver.solve(nlp.as_problem(t.hessian, t.formulation),
                                    np.clip(out.x, 0.0, 1.0), max_iter=t.max_iter_per_stage - cap,
                                    stop_rule=stop_rule,
-                                   defaults=merged(filter_limit, PRIMAL_WARM_START))
+                                   defaults=merged(ipopt_defaults, PRIMAL_WARM_START))
                 _add_solver_time(out, solver_time, solver_calls)
                 stage_iterations += out.iterations
                 stage_wall += out.wall_s

@@ -30,12 +30,10 @@ class GridConvolution:
         m = int(np.ceil(radius / spacing))
         off = np.arange(-m, m + 1) * spacing
         kernel = np.maximum(0.0, radius - np.hypot(*np.meshgrid(off, off, indexing="ij")))
-        self.ny, self.nx = shape
-        self.index = index
-        self.m = m
+        ny, nx = shape
         # linear (not circular) correlation of the kept cells: pad by the kernel's reach
-        self.shape = (sfft.next_fast_len(self.ny + 2 * m, real=True),
-                      sfft.next_fast_len(self.nx + 2 * m, real=True))
+        self.shape = (sfft.next_fast_len(ny + 2 * m, real=True),
+                      sfft.next_fast_len(nx + 2 * m, real=True))
         padded = np.zeros(self.shape)
         padded[:2 * m + 1, :2 * m + 1] = kernel   # the kernel is symmetric: correlation
         self.kernel_hat = sfft.rfft2(padded, workers=1)  # = convolution
@@ -73,7 +71,6 @@ class FilterOperator:
             self.row_sum = self.conv(np.ones(n))
         self.passive = np.asarray(passive, bool)
         self.active = np.asarray(active)
-        self.n = n
 
     def forward(self, rho):
         out = self.conv(rho) / self.row_sum
