@@ -27,12 +27,13 @@ PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, 
 
 
 def factor_solve_time(model, density, p=3.0, repeats=5):
-    """Median wall time of one factorisation + the two back-solves of the optimiser."""
+    """Median wall time of one factorisation + the two back-solves of the optimiser
+    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms)."""
     w = model.simp_weights(density, p)
     times = []
     for r in range(repeats):
         t0 = time.perf_counter()
-        model.fe.translational(w * (1 + 1e-9 * r))  # a new matrix each time
+        model.fe.force_displacements(w * (1 + 1e-9 * r))  # a new matrix each time
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
 
@@ -41,9 +42,11 @@ def row(name, label, res, t_fs):
     its = max(res.solver["iterations"], 1)
     per_it = res.solver["wall_s"] / its
     ok = res.verification["satisfied"] and res.extra["part"]["satisfied"]
+    in_loop = res.solver["profile"].get("per_iteration_over_factorisation")
     return (f"| {name} | {label} | {res.solver['wall_s']:.1f} s | {its} | {per_it:.3f} s | "
-            f"{per_it / t_fs:.2f} x | {res.zz1R_kgm2:.5f} | {res.extra['grayness_pct']:.2f} % | "
-            f"{'yes' if ok else 'no'} |")
+            f"{per_it / t_fs:.2f} x | "
+            f"{'-' if in_loop is None else f'{in_loop:.2f} x'} | {res.zz1R_kgm2:.5f} | "
+            f"{res.extra['grayness_pct']:.2f} % | {'yes' if ok else 'no'} |")
 
 
 def main():
@@ -53,9 +56,12 @@ def main():
     model = LinkDesignModel(spec, PAPER.l1)
     print(f"topology mesh: {model.n} elements, {model.fe.n_reduced} DOFs, built in "
           f"{model.build_s:.2f} s, linear solver {model.fe.linear_solver}")
+    # two units: one factorisation + solve timed after the solve (the median of 5, back to
+    # back), and the mean of the solve's own factorisations + solves (in the loop: the
+    # caches hold IPOPT's and the callbacks' data between them)
     print("| solver file | solve | wall | iterations | per iteration | / factorisation+solve | "
-          "zz1R [kg m^2] | M_nd | verified (design and part) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "/ in-loop factorisation+solve | zz1R [kg m^2] | M_nd | verified (design and part) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     profiles = []
     for name in solvers:
         cfg = load_solver_config(name)
@@ -113,7 +119,9 @@ def print_profile(name, prof, t_fs):
         n = prof.get(count, "") if count else ""
         print(f"| {label} | {prof[key]:.2f} | {n} | {prof[key] / its * 1e3:.1f} |")
     print(f"per iteration: whole solve {prof['wall_s'] / its / t_fs:.2f} x, inside the solver "
-          f"calls {prof['solver_calls_wall_s'] / its / t_fs:.2f} x one factorisation + solve")
+          f"calls {prof['solver_calls_wall_s'] / its / t_fs:.2f} x one factorisation + solve; "
+          f"whole solve {prof['per_iteration_over_factorisation']:.2f} x the mean of its own "
+          f"({prof['one_factorisation_and_solve_s'] * 1e3:.1f} ms)")
 
 
 if __name__ == "__main__":

@@ -119,6 +119,11 @@ class Driver:
               defaults=None) -> SolveOutcome:
         raise NotImplementedError
 
+    def unmoved_start(self, defaults=None):
+        """(lo, hi): a start of a variable bounded by [0, 1] within [lo, hi] is the point
+        the solver evaluates first, unchanged; None where the solver does not move it."""
+        return None
+
 
 def buffer_array(view):
     """A CasADi Callback buffer (memoryview of doubles, ``eval_buffer``) as a NumPy array,
@@ -209,6 +214,24 @@ class CasadiDriver(Driver):
     def iteration_defaults(self, max_iter):
         return {"ipopt": {"max_iter": int(max_iter)}} if self.config.plugin == "ipopt" \
             else {"max_iter": int(max_iter)}
+
+    #: IPOPT's defaults of the options that push a start away from its bounds
+    BOUND_PUSH = {"bound_push": 1e-2, "bound_frac": 1e-2, "warm_start_bound_push": 1e-3,
+                  "warm_start_bound_frac": 1e-3}
+
+    def unmoved_start(self, defaults=None):
+        """IPOPT moves a start x0 within min(bound_push, bound_frac) of a [0, 1] bound
+        (the warm_start_ pair with a warm start) to that distance of its bounds relaxed by
+        bound_relax_factor, and evaluates the moved point (for the topology problem an FE
+        solve more after the feasible start's at x0); inside [push, 1 - push] it is left
+        as it is (tests/solvers/test_drivers.py checks both with IPOPT)."""
+        if self.config.plugin != "ipopt":
+            return None
+        ipopt = {**self.BOUND_PUSH, **self.options_to_send(None, defaults).get("ipopt", {})}
+        warm = str(ipopt.get("warm_start_init_point", "no")).lower() == "yes"
+        prefix = "warm_start_" if warm else ""
+        push = min(float(ipopt[prefix + "bound_push"]), float(ipopt[prefix + "bound_frac"]))
+        return push, 1.0 - push
 
     def solve(self, problem, x0, max_iter=None, stop_rule=None, warm=None, defaults=None):
         opts = self.options_to_send(max_iter, merged(problem.solver_defaults.get(self.backend, {}),

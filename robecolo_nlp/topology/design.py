@@ -225,10 +225,16 @@ class LinkDesignModel:
         if not sensitivities:
             comp, _ = self.fe.analyse(weights, sensitivities=False)
             return np.array([comp[0, 0], comp[0, 1], comp[1, 1]]), None, comp
+        # the last point is kept: a solve's first stage starts where its q* was chosen
+        key = (np.asarray(x, float).tobytes(), float(p), float(beta))
+        if self.__dict__.get("_compliance_key") == key:
+            return self._compliance
         c, dc_dw = self.fe.translational(weights)
         dw = p * (1.0 - self.rho_min) * np.clip(rho, 1e-12, 1.0) ** (p - 1.0)
         dc_drt = dc_dw * (dw * d_rho)
-        return c, self.filter.adjoint_active(dc_drt.T).T, None
+        self._compliance = (c, self.filter.adjoint_active(dc_drt.T).T, None)
+        self._compliance_key = key
+        return self._compliance
 
     def inertia(self, rho_bar):
         """zz1 (kg m^2) of a physical density field about the motor axis A."""

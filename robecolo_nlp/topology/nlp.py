@@ -86,11 +86,20 @@ class TopologyNLP:
         self._asymptotes, self._iterates = None, []
         self.profile = profile or Profile()
         self._key = None
+        self._recent = {}   # key -> the evaluation at that x, the last CACHED_POINTS kept
         self.evaluations = 0
+
+    #: evaluations kept: a feasible start's refinement ends on its feasible end, not
+    #: necessarily on the point it evaluated last, and the stage starts from it
+    CACHED_POINTS = 3
 
     def _ensure(self, x):
         key = x.tobytes()
         if key == self._key:
+            return
+        if key in self._recent:
+            self._c, self._dc, self._g, self._dg, self._f, self._df = self._recent[key]
+            self._key = key
             return
         c, dc, _ = self.model.compliance(x, self.penalty, self.beta)
         t1 = time.perf_counter()
@@ -103,6 +112,9 @@ class TopologyNLP:
         t3 = time.perf_counter()
         self._c, self._dc = c, dc
         self._key = key
+        self._recent[key] = (c, dc, self._g, self._dg, self._f, self._df)
+        while len(self._recent) > self.CACHED_POINTS:
+            self._recent.pop(next(iter(self._recent)))
         self.evaluations += 1
         self.profile.add("constraint_functions", t2 - t1)
         self.profile.add("objective", t3 - t2)

@@ -34,7 +34,7 @@ OVERSHOOT = 0.05
 RESOLUTION = 1.0 / 8.0
 
 
-def feasible_start(nlp, x, g_scale):
+def feasible_start(nlp, x, g_scale, upper=None):
     """(x lifted to a feasible start, t); t = 0 when x is already feasible (max g <= 0).
 
     ``nlp.constraints(x)`` are the stage's constraints and their Jacobian (g <= 0
@@ -44,13 +44,23 @@ def feasible_start(nlp, x, g_scale):
     root), refined by regula falsi when a step lands far past it; without derivatives,
     or where the steps do not get there, by doubling from ``T0`` and bisection.  If even
     the full design (t = 1) is infeasible, x is returned unchanged with t = None (the
-    solver reports what it can)."""
+    solver reports what it can).
+
+    ``upper``: the lifted densities are capped there (the largest start IPOPT leaves
+    unmoved, ``Driver.unmoved_start``), so that the stage starts from the very point
+    evaluated last here, and IPOPT's first evaluation is no new FE solve."""
     d = 1.0 - x
 
+    def point(t):
+        y = x + t * d
+        return y if upper is None else np.minimum(y, upper)
+
     def at(t):
-        g, dg = nlp.constraints(x + t * d)
+        y = point(t)
+        g, dg = nlp.constraints(y)
         g = np.asarray(g, float).ravel() / g_scale
-        slope = None if dg is None else (np.asarray(dg, float) @ d).ravel() / g_scale
+        along = d if upper is None else np.where(y < upper, d, 0.0)
+        slope = None if dg is None else (np.asarray(dg, float) @ along).ravel() / g_scale
         return g, slope
 
     g, slope = at(0.0)
@@ -64,11 +74,11 @@ def feasible_start(nlp, x, g_scale):
         t_new = min(1.0, t + (1.0 + OVERSHOOT) * step)
         g, slope = at(t_new)
         if g.max() <= 0.0:
-            return x + (hi := _refine(at, lo, g_lo, t_new, g.max())) * d, hi
+            return point(hi := _refine(at, lo, g_lo, t_new, g.max())), hi
         if t_new >= 1.0:
             return x, None
         lo, g_lo, t = t_new, g.max(), t_new
-    return _bisect(lambda t: at(t)[0].max(), x, d, lo)
+    return _bisect(lambda t: at(t)[0].max(), x, point, lo)
 
 
 def _log_violation(g):
@@ -107,7 +117,7 @@ def _refine(at, lo, g_lo, hi, g_hi):
     return hi
 
 
-def _bisect(gmax, x, d, lo):
+def _bisect(gmax, x, point, lo):
     """Doubling from max(lo, T0) until feasible, then bisection: (x lifted, t)."""
     lo, hi = lo, min(1.0, max(T0, 2.0 * lo))
     while gmax(hi) > 0.0:
@@ -120,4 +130,4 @@ def _bisect(gmax, x, d, lo):
             lo = mid
         else:
             hi = mid
-    return x + hi * d, hi
+    return point(hi), hi

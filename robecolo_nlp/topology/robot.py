@@ -97,22 +97,53 @@ class RobotData:
         return np.array(out)
 
     def constraint_function(self, grid, critical, k, margin):
-        """SX Function c (3: cxx, cxy, cyy at unit E) -> g at every (config, load) in q*."""
-        c = ca.SX.sym("c", 3)
-        g = ca.vertcat(*[self.constraint_expr(c, grid, i, li, k, margin) for i, li in critical])
-        return ca.Function("g_reliability", [c], [g, ca.jacobian(g, c)], ["c"], ["g", "dg_dc"])
+        """c (3: cxx, cxy, cyy at unit E) -> (g (m,), dg/dc (m, 3)) at every (config, load)
+        of q*, NumPy in and out.
 
-    def constraint_expr(self, cvec, grid: WorkspaceGrid, index, load_index, k, margin=0.0):
-        """CasADi g for one configuration and load, in the link compliance cvec.
+        The paper's g = (u_d^2 - u_lim^2) / u_lim^2 with u_max tightened by the relative
+        ``margin``, so that IPOPT's feasibility tolerance and the stopping rule cannot
+        leave u_d above the true limit.  One CasADi row function of the leg terms a (2),
+        mapped over q*, and the chain rule through a = coef . c: the rows of q* written
+        out symbolically in c (until session 7) made 12 000 instructions a row and
+        1.1 ms an evaluation at |q*| = 17, five evaluations an IPOPT iteration, plus 48 ms
+        to build at every stage (docs/MODEL.md section 10.0)."""
+        cols = np.array([i for i, _ in critical], int)
+        coef = grid.coef[:, :, cols]                                  # (2, 3, m)
+        units = grid.units[:, cols]                                   # (4, m)
+        forces = np.array([self.loads[li] for _, li in critical], float).T.reshape(2, -1)
+        m = cols.size
+        rows = self.row_function(k, margin).map(max(m, 1))
 
-        The paper's g = (u_d^2 - u_max^2) / u_max^2 with u_max tightened by the
-        relative ``margin``, so that IPOPT's feasibility tolerance and the
-        stopping rule cannot leave u_d above the true limit.
-        """
-        u_lim = self.u_max * (1.0 - margin)
-        coef = ca.DM(grid.coef[:, :, index])          # (2, 3)
-        a = ca.mtimes(coef, cvec)
-        mean, std = self.reliability.moments(a, self.b, ca.DM(grid.units[:, index]),
-                                             ca.DM(self.loads[load_index]))
-        ud = mean + k * std
-        return (ud ** 2 - u_lim ** 2) / u_lim ** 2
+        def evaluate(c):
+            if m == 0:
+                return np.zeros(0), np.zeros((0, 3))
+            a = np.einsum("ikq,k->iq", coef, np.asarray(c, float).ravel())
+            g, dg_da = rows(a, units, forces)
+            dg_da = np.asarray(dg_da).reshape(m, 2)
+            return (np.asarray(g).ravel(),
+                    dg_da[:, :1] * coef[0].T + dg_da[:, 1:] * coef[1].T)
+
+        return evaluate
+
+    def row_function(self, k, margin):
+        """CasADi (a (2), u (4), f (2)) -> (g, dg/da (1 x 2)) of one configuration and
+        load: g = (u_d^2 - u_lim^2) / u_lim^2, u_d = E|u| + k sigma|u| (Taylor moments),
+        u_lim = u_max (1 - margin); built once per (k, margin), common subexpressions
+        merged."""
+        cache = self.__dict__.setdefault("_row_functions", {})
+        key = (float(k), float(margin))
+        if key not in cache:
+            a, u, f = ca.SX.sym("a", 2), ca.SX.sym("u", 4), ca.SX.sym("f", 2)
+            u_lim = self.u_max * (1.0 - margin)
+            mean, std = self.reliability.moments(a, self.b, u, f)
+            ud = mean + k * std
+            g = ca.cse((ud ** 2 - u_lim ** 2) / u_lim ** 2)
+            cache[key] = ca.Function("g_row", [a, u, f], [g, ca.cse(ca.jacobian(g, a))],
+                                     ["a", "u", "f"], ["g", "dg_da"])
+        return cache[key]
+
+    def __getstate__(self):
+        # the row functions are rebuilt where they are needed (process runners)
+        state = dict(self.__dict__)
+        state.pop("_row_functions", None)
+        return state

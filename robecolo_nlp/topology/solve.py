@@ -54,6 +54,11 @@ PRIMAL_WARM_START = {"ipopt": {"mu_init": 1e-3, "bound_push": 1e-4, "bound_frac"
 #: (docs/MODEL.md section 10); a solver file that sets accept_every_trial_step wins
 FULL_STEPS = {"ipopt": {"accept_every_trial_step": "yes"}}
 
+#: IPOPT refines its KKT solve only when the residual asks for it (its default: at least
+#: one refinement step every solve; measured at 1 mm: 0.28 s of IPOPT's 3.18 s, the
+#: iterates unchanged to 1e-11 in zz1R: docs/MODEL.md section 10.0)
+KKT_REFINEMENT = {"ipopt": {"min_refinement_steps": 0}}
+
 
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
                    log=print, warm=None):
@@ -107,12 +112,12 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                          divergence=t.divergence_max_g or None)   # 0: no guard
     # IPOPT's filter accepts a violation up to theta_max_fact max(1, theta(x0)) (the sum of
     # the rows' violations; default factor 1e4): here the constraint margin in g's units,
-    # independent of the mesh (docs/MODEL.md section 10); and IPOPT's full steps
-    ipopt_defaults = merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
-                          FULL_STEPS)
+    # independent of the mesh (docs/MODEL.md section 10); IPOPT's full steps and KKT refinement
+    ipopt_defaults = merged(merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
+                                   FULL_STEPS), KKT_REFINEMENT)
     p_last, b_last = stages[-1]
 
-    c0, _, _ = model.compliance(x, stages[0][0], stages[0][1], sensitivities=False)
+    c0, _, _ = model.compliance(x, stages[0][0], stages[0][1])   # kept: stage 0 starts here
     critical = target.initial_critical(robot, grid, c0)
     if warm is not None:   # the previous q* first, then whatever this target adds
         critical = list(dict.fromkeys([tuple(q) for q in warm["critical"]] + critical))
@@ -139,19 +144,27 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             # stage is solved until the stopping rule or the iteration limit
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
-            # an infeasible start costs IPOPT's full steps ~100 iterations, and can wreck
-            # NLopt's MMA (restore.py): lift it first
-            if beta >= t.feasible_start_beta:
-                t_lift, n_lift = time.perf_counter(), nlp.evaluations
-                x, lift = feasible_start(nlp, x, g_scale)
-                lifting["s"] += time.perf_counter() - t_lift
-                lifting["fe_solves"] += nlp.evaluations - n_lift
-            else:
-                lift = None
             # a stage from a previous design: IPOPT's primal warm start (the file wins)
             primal = rnd > 0 or stage > 0 or warm is not None or rho0 is not None
             defaults = merged(ipopt_defaults, WARM_START if start else
                               PRIMAL_WARM_START if primal else {})
+            # IPOPT would move a start this close to a bound and evaluate the moved point (an
+            # FE solve more): move it first, and keep the lift below the same cap, so that
+            # IPOPT starts on the point the lift evaluated last
+            box = driver.unmoved_start(defaults)
+            if box is not None:
+                x = np.clip(x, *box)
+            # an infeasible start costs IPOPT's full steps ~100 iterations, and can wreck
+            # NLopt's MMA (restore.py): lift it first
+            lift_fe = 0
+            if beta >= t.feasible_start_beta:
+                t_lift, n_lift = time.perf_counter(), nlp.evaluations
+                x, lift = feasible_start(nlp, x, g_scale, upper=None if box is None else box[1])
+                lift_fe = nlp.evaluations - n_lift
+                lifting["s"] += time.perf_counter() - t_lift
+                lifting["fe_solves"] += lift_fe
+            else:
+                lift = None
             out = driver.solve(nlp.as_problem(t.hessian, t.formulation), x, max_iter=cap,
                                stop_rule=stop_rule, warm=start, defaults=defaults)
             check_interrupt()
@@ -190,7 +203,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                             "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
                             "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
                             "n_critical": len(critical), "fe_solves": nlp.evaluations,
-                            "start_lift": lift})
+                            "start_fe_solves": lift_fe, "start_lift": lift})
             log(f"    {label} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
                 f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
                 f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "

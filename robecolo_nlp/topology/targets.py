@@ -54,12 +54,7 @@ class KTarget:
 
     def constraint(self, robot, grid, critical, margin):
         """c -> (g (m,), dg/dc (m, 3)): (u_d^2 - u_lim^2) / u_lim^2 per member of q*."""
-        fun = robot.constraint_function(grid, critical, self.k, margin)
-
-        def evaluate(c):
-            g, dg = fun(c)
-            return np.asarray(g).ravel(), np.asarray(dg).reshape(len(critical), 3)
-
+        evaluate = robot.constraint_function(grid, critical, self.k, margin)
         evaluate.rows = len(critical)
         return evaluate
 

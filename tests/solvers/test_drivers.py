@@ -110,3 +110,90 @@ def test_the_divergence_guard_stops_with_the_best_feasible_iterate():
     assert stop._stop(x[4], np.array([1.0]), np.array([21.0]))        # 10.5 > 10
     assert stop.diverged and not stop.stopped
     assert stop.best[0] == 3.0 and np.array_equal(stop.best[1], x[2])
+
+
+def test_ipopt_evaluates_a_start_inside_its_unmoved_box_only_there():
+    """``CasadiDriver.unmoved_start``: where a start x0 lies closer to a bound than IPOPT's
+    bound push, IPOPT moves it and evaluates the moved point (for the topology problem: a
+    new FE solve where the feasible start has just evaluated x0); inside the box it
+    returns, x0 itself.  Checked with IPOPT for the cold, primal-warm and warm options."""
+    import casadi as ca
+
+    from robecolo_nlp.solvers.drivers import make_driver
+    from robecolo_nlp.topology.solve import PRIMAL_WARM_START, WARM_START
+
+    driver = make_driver(load_solver_config("ipopt.toml"), "topology")
+    assert driver.unmoved_start(None) == (1e-2, 1 - 1e-2)   # IPOPT's own defaults
+    assert driver.unmoved_start(PRIMAL_WARM_START) == (1e-4, 1 - 1e-4)
+    # the smaller of warm_start_bound_push (1e-6 here) and warm_start_bound_frac (1e-3)
+    assert driver.unmoved_start(WARM_START) == (1e-6, 1 - 1e-6)
+    n = 5
+    seen = []
+
+    def record(x):
+        x = np.array(x).ravel()
+        if not any(np.array_equal(x, s) for s in seen):
+            seen.append(x)
+
+    class Quadratic(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("f", {"enable_fd": False})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(n, 1)
+
+        def eval(self, arg):
+            record(arg[0])
+            return [ca.sumsqr(arg[0] - 0.3)]
+
+        def has_jacobian(self):
+            return True
+
+        def get_jacobian(self, name, inames, onames, opts):
+            class Gradient(ca.Callback):
+                def __init__(self):
+                    ca.Callback.__init__(self)
+                    self.construct(name, {"enable_fd": False})
+
+                def get_n_in(self):
+                    return 2
+
+                def get_n_out(self):
+                    return 1
+
+                def get_sparsity_in(self, i):
+                    return ca.Sparsity.dense(n, 1) if i == 0 else ca.Sparsity(1, 1)
+
+                def get_sparsity_out(self, i):
+                    return ca.Sparsity.dense(1, n)
+
+                def eval(self, arg):
+                    record(arg[0])
+                    return [2 * (arg[0] - 0.3).T]
+
+            self.gradient = Gradient()   # casadi keeps no reference
+            return self.gradient
+
+    f = Quadratic()
+    x = ca.MX.sym("x", n)
+    x0 = np.array([0.0, 1.0, 0.5, 1e-6, 1 - 1e-6])
+    for defaults in ({}, PRIMAL_WARM_START, WARM_START):
+        opts = driver.options_to_send(None, defaults)
+        opts["ipopt"] = {**opts["ipopt"], "max_iter": 0, "hessian_approximation":
+                         "limited-memory", "print_level": 0}
+        solver = ca.nlpsol("q", "ipopt", {"x": x, "f": f(x)}, opts)
+        lo, hi = driver.unmoved_start(defaults)
+        for start, unmoved in ((x0, False), (np.clip(x0, lo, hi), True)):
+            seen.clear()
+            solver(x0=start, lbx=0.0, ubx=1.0)
+            # with the topology problem's options (no gradient-based scaling, which would
+            # evaluate x0 first) IPOPT evaluates one point at its start: x0 moved or not
+            assert len(seen) == 1 and np.array_equal(seen[0], start) == unmoved, \
+                (defaults, start, seen)

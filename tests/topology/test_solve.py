@@ -167,6 +167,18 @@ def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
     assert res.zz1_kgm2 <= 1.10 * REGRESSION[3.0]
     assert res.solver["options_sent"]["ipopt"]["theta_max_fact"] == pytest.approx(
         s.topology.constraint_margin * model.n_design)
+    assert res.solver["options_sent"]["ipopt"]["min_refinement_steps"] == 0
+    # one FE solve an iteration: each stage after the first starts on the point its
+    # feasible start evaluated last (inside IPOPT's unmoved box), the first on the point
+    # its q* was chosen at (the design model keeps it: no FE solve of its own)
+    first, *later = res.history
+    assert first["fe_solves"] == first["iterations"] + 1
+    for h in later:
+        if len(h["solver_calls"]) == 1:
+            assert h["fe_solves"] == h["iterations"] + h["start_fe_solves"], h
+    # the factorisations: the stages' (the first's start a cache hit) and the final 3 x 3
+    # compliance of the result
+    assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history)
 
 
 def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):

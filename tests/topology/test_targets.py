@@ -192,3 +192,30 @@ def test_probability_row_through_the_nlp_against_finite_differences(spec, design
             fd = (nlp.constraints(xp)[0][0] - nlp.constraints(xm)[0][0]) / (2 * h)
             errors.append(abs(fd - dg[0, i]) / abs(dg[0, i]))
         assert min(errors) < 2e-3, errors
+
+
+def test_k_target_rows_equal_the_grid_deflections_and_their_derivatives(setting):
+    """The k-target's rows (one row function mapped over q*, chained through the leg
+    terms) against u_d of the whole-grid path (``ud_grid``) and central differences in c."""
+    spec, robot, grid, _, c = setting
+    critical = [(j, li) for li in range(2) for j in (0, 17, 205, 226, 450)]
+    margin = 0.01
+    g_of = KTarget(3.0).constraint(robot, grid, critical, margin)
+    assert g_of.rows == len(critical)
+    g, dg = g_of(c)
+    assert g.shape == (len(critical),) and dg.shape == (len(critical), 3)
+    ud = robot.ud_grid(grid, c, 3.0)
+    u_lim = robot.u_max * (1 - margin)
+    expected = np.array([(ud[li, j] ** 2 - u_lim ** 2) / u_lim ** 2 for j, li in critical])
+    assert np.allclose(g, expected, rtol=1e-12, atol=1e-14)
+    for i in range(3):
+        step = 1e-4 * max(abs(c[i]), abs(c[0]))
+        up, down = np.array(c, float), np.array(c, float)
+        up[i] += step
+        down[i] -= step
+        fd = (g_of(up)[0] - g_of(down)[0]) / (2 * step)
+        assert np.allclose(dg[:, i], fd, rtol=1e-6, atol=1e-8 * np.abs(dg).max())
+    assert np.abs(dg).max() > 0
+    # no configuration: no rows
+    g0, dg0 = KTarget(3.0).constraint(robot, grid, [], margin)(c)
+    assert g0.shape == (0,) and dg0.shape == (0, 3)

@@ -152,6 +152,14 @@ class CondensedLink:
         self.stats["solve_s"] += t2 - t1     # the three back-solves
         return x
 
+    def force_displacements(self, weights):
+        """Reduced displacements (n_reduced, 2) under unit forces x and y at B: one
+        factorisation and its two back-solves (what an optimiser iteration pays, and the
+        benchmark's unit)."""
+        rhs = np.zeros((self.n_reduced, 2))
+        rhs[self.master_b[:2], [0, 1]] = 1.0
+        return self._solve(weights, rhs)
+
     def translational(self, weights):
         """(cxx, cxy, cyy) at unit E and their sensitivities d/dw (3, n_el).
 
@@ -159,9 +167,7 @@ class CondensedLink:
         robot sees only the translational block): two back-solves, and the
         adjoint products -u_a,e^T K_e u_b,e as two small matrix products.
         """
-        rhs = np.zeros((self.n_reduced, 2))
-        rhs[self.master_b[:2], [0, 1]] = 1.0
-        x = self._solve(weights, rhs)
+        x = self.force_displacements(weights)
         c = np.array([x[self.master_b[0], 0], 0.5 * (x[self.master_b[0], 1] +
                                                       x[self.master_b[1], 0]),
                       x[self.master_b[1], 1]])
