@@ -361,6 +361,7 @@ class TopologySpec:
     filter_boundary: str = "void"
     beta_continuation: tuple = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0)
     beta_element_limit_m: float = 0.128
+    filter_radius_per_design_cell: float = 3.0
     hessian: str = "adaptive"
     formulation: str = "lifted"
     warm_start_multipliers: bool = False
@@ -594,6 +595,8 @@ def _parse_topology(t: Table) -> TopologySpec:
         divergence_max_g=t.number("divergence_max_g", d.divergence_max_g, low=0.0),
         beta_element_limit_m=t.number("beta_element_limit_m", d.beta_element_limit_m,
                                       low=0.0, low_open=True, unit=" m"),
+        filter_radius_per_design_cell=t.number("filter_radius_per_design_cell",
+                                               d.filter_radius_per_design_cell, low=0.0),
         critical_band=t.number("critical_band", d.critical_band, low=0.0, high=0.5),
         critical_per_round=t.integer("critical_per_round", d.critical_per_round, low=1),
         stop_rel_change=t.number("stop_rel_change", d.stop_rel_change, low=0.0),

@@ -139,6 +139,58 @@ def beta_stages(t):
     return kept or tuple(t.beta_continuation[:1])
 
 
+def design_cell_elements(radius, h, radius_per_cell):
+    """Elements along a design cell's side: the largest c with c h <= radius /
+    ``radius_per_cell`` (at least 1; ``radius_per_cell`` = 0: 1, a variable per element).
+
+    Used in the continuation stages (the final stage has one variable per element).  Why
+    (docs/MODEL.md section 10.0): the filter smooths the design over its radius, so a
+    design on cells of a third of it makes nearly the same filtered fields, while IPOPT's
+    KKT system shrinks 4 times at 1 mm (R = 6.4 mm: 2 x 2 cells), and with it IPOPT's own
+    work (MUMPS's analysis is quadratic in the variables beside the three dense rows);
+    on the coarse meshes (R <= 3.2 elements) c = 1."""
+    if radius_per_cell <= 0:
+        return 1
+    return max(1, int(np.floor(radius / (radius_per_cell * h) * (1 + 1e-9))))
+
+
+class DesignCells:
+    """Design variables on cells of c x c active elements (c = 1: one per element).
+
+    ``active_values(x)``: each active element's value (its cell's); ``of_active(v)``: the
+    cells' means of an active-element field (the inverse on the fields ``active_values``
+    makes); ``to_design(g)``: a derivative in the active elements' densities as one in
+    the cells' (the sum over each cell, the transpose of ``active_values``)."""
+
+    def __init__(self, mesh, active, c):
+        import scipy.sparse as sp
+
+        self.c = int(c)
+        iy, ix = (np.asarray(i)[active] for i in mesh.grid_index)
+        key = (iy // self.c) * (mesh.nx // self.c + 1) + ix // self.c
+        _, cell = np.unique(key, return_inverse=True)
+        self.cell_of_active = cell.ravel()
+        self.members = sp.csr_matrix((np.ones(active.size),
+                                      (self.cell_of_active, np.arange(active.size))),
+                                     shape=(int(self.cell_of_active.max()) + 1, active.size))
+        self.sizes = np.asarray(self.members.sum(axis=1)).ravel()
+
+    @property
+    def n(self):
+        return self.members.shape[0]
+
+    def active_values(self, x):
+        x = np.asarray(x, float)
+        return x.copy() if self.c == 1 else x[self.cell_of_active]
+
+    def of_active(self, values):
+        values = np.asarray(values, float)
+        return values.copy() if self.c == 1 else self.members @ values / self.sizes
+
+    def to_design(self, g_active):
+        return g_active if self.c == 1 else self.members @ g_active
+
+
 @dataclass
 class RobustDesigns:
     """The filtered field and its three projections at one design point."""
@@ -168,7 +220,11 @@ class LinkDesignModel:
         self.mesh = self.fe.mesh
         n = self.mesh.n_elements
         self.passive = self.mesh.passive
-        self.active = np.nonzero(~self.passive)[0]   # design variables: non-passive elements
+        self.active = np.nonzero(~self.passive)[0]   # the non-passive elements
+        # the design variables: one per active element, or on cells of c x c of them
+        # (``use_design_cells``: the continuation stages, docs/MODEL.md section 10.0)
+        self._design_cells = {}
+        self.use_design_cells(1)
         # the cone filter of fe.link.density_filter as a grid convolution (FFT); passive
         # (solid ring) elements keep filtered density 1; P(1) = 1 in every projection
         self.filter = FilterOperator(self.mesh, self.length_scale.radius_m, t.filter_boundary,
@@ -180,18 +236,36 @@ class LinkDesignModel:
         self.element_mass = np.full(n, el_mass)
         self.element_inertia = el_mass * (r2 + t.element_size_m ** 2 / 6.0)
 
+    def use_design_cells(self, c):
+        """Make the design variables those of c x c cells (1: one per active element) for
+        every method that takes x: ``n_design``, ``embed``, ``compliance``, ... ."""
+        if c not in self._design_cells:
+            self._design_cells[c] = DesignCells(self.mesh, self.active, c)
+        self.design_cells = self._design_cells[c]
+        return self.design_cells
+
     @property
     def n_design(self):
-        return self.active.size
+        return self.design_cells.n
 
     @property
     def n(self):
         return self.mesh.n_elements
 
     def embed(self, x):
+        """The element field of the design variables x: each active element takes its
+        cell's value, the passive (ring) elements 1."""
         rho = np.ones(self.n)
-        rho[self.active] = x
+        rho[self.active] = self.design_cells.active_values(x)
         return rho
+
+    def design_of(self, rho):
+        """The design variables of an element field (each cell's mean)."""
+        return self.design_cells.of_active(np.asarray(rho, float)[self.active])
+
+    def to_design(self, g_active):
+        """d/d(active element densities) (n_active,) or (n_active, k) -> d/dx."""
+        return self.design_cells.to_design(g_active)
 
     def designs(self, x, beta):
         """The three projected designs of the design densities x (active elements).
@@ -232,7 +306,7 @@ class LinkDesignModel:
         c, dc_dw = self.fe.translational(weights)
         dw = p * (1.0 - self.rho_min) * np.clip(rho, 1e-12, 1.0) ** (p - 1.0)
         dc_drt = dc_dw * (dw * d_rho)
-        self._compliance = (c, self.filter.adjoint_active(dc_drt.T).T, None)
+        self._compliance = (c, self.to_design(self.filter.adjoint_active(dc_drt.T)).T, None)
         self._compliance_key = key
         return self._compliance
 
@@ -243,8 +317,8 @@ class LinkDesignModel:
     def dilated_inertia(self, x, beta):
         """zz1 of the dilated design and its gradient in x (the objective)."""
         d = self.designs(x, beta)
-        return self.inertia(d.dilated), self.filter.adjoint_active(self.element_inertia *
-                                                                   d.d_dilated)
+        return self.inertia(d.dilated), self.to_design(
+            self.filter.adjoint_active(self.element_inertia * d.d_dilated))
 
     def refined_fe(self, refine=2):
         """The same link condensed on a mesh ``refine`` times finer (built once, cached)."""

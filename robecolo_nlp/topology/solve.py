@@ -18,7 +18,7 @@ from ..errors import SolveError, check_interrupt
 from ..solvers.config import merged
 from ..solvers.drivers import StopRule, make_driver
 from ..threads import blas_threads
-from .design import LinkDesignModel, beta_stages
+from .design import LinkDesignModel, beta_stages, design_cell_elements
 from .nlp import Profile, TopologyNLP
 from .part import analyse_part
 from .restore import feasible_start
@@ -65,7 +65,11 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
     """Solve problem 2 for one reliability target (``_solve_topology``), with numpy's BLAS
     limited to ``topology.blas_threads`` threads (``robecolo_nlp.threads``)."""
     with blas_threads(spec.topology.blas_threads):
-        return _solve_topology(spec, lengths, k, solver_config, model, rho0, log, warm)
+        try:
+            return _solve_topology(spec, lengths, k, solver_config, model, rho0, log, warm)
+        finally:   # a shared model is left with one design variable per element
+            if model is not None:
+                model.use_design_cells(1)
 
 
 def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
@@ -92,29 +96,45 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     model = model or LinkDesignModel(spec, lengths.l1)
     robot = RobotData.from_spec(spec, lengths)
     grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
-    nd = model.n_design
     stages = continuation_stages(t)
     if warm is not None:
         # from the previous k's design at the warm-start sharpness: at the final beta the
         # projection leaves gradients only on the boundary, and the design cannot move
-        x = np.clip(warm["x"], 0.0, 1.0)
         stages = [st for st in stages if st[1] >= warm["beta"]] or stages[-1:]
+
+    coarse = design_cell_elements(model.length_scale.radius_m, model.mesh.h,
+                                  t.filter_radius_per_design_cell)
+
+    def cells_of(stage):
+        """The stage's design cells: c x c elements in the continuation stages, one per
+        element in the last (docs/MODEL.md section 10.0)."""
+        return 1 if stage == len(stages) - 1 else coarse
+
+    cells = model.use_design_cells(cells_of(0))
+    if warm is not None:   # a warm start's x is an active-element field (``x_warm``)
+        x = np.clip(cells.of_active(warm["x"]), 0.0, 1.0)
     elif rho0 is not None:
-        x = np.clip(rho0[model.active], 0.0, 1.0)
+        x = np.clip(model.design_of(rho0), 0.0, 1.0)
     else:
-        x = np.full(nd, t.initial_density)
+        x = np.full(model.n_design, t.initial_density)
     const = robot.m2 * lengths.l1 ** 2
     zz1_full = float(model.element_inertia.sum())
-    # stopping tests use max-norms: scale so that a typical element's
-    # gradient is O(1) for the objective and the constraints alike
-    scale, g_scale = nd / zz1_full, float(nd)
-    stop_rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale,
-                         divergence=t.divergence_max_g or None)   # 0: no guard
-    # IPOPT's filter accepts a violation up to theta_max_fact max(1, theta(x0)) (the sum of
-    # the rows' violations; default factor 1e4): here the constraint margin in g's units,
-    # independent of the mesh (docs/MODEL.md section 10); IPOPT's full steps and KKT refinement
-    ipopt_defaults = merged(merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
-                                   FULL_STEPS), KKT_REFINEMENT)
+
+    def scaled(nd):
+        """(scale, g_scale, stop rule, IPOPT's problem defaults) for nd design variables.
+
+        Stopping tests use max-norms: scale so that a typical variable's gradient is O(1)
+        for the objective and the constraints alike.  IPOPT's filter accepts a violation
+        up to theta_max_fact max(1, theta(x0)) (the sum of the rows' violations; default
+        factor 1e4): here the constraint margin in g's units, independent of the mesh
+        (docs/MODEL.md section 10); and IPOPT's full steps and KKT refinement."""
+        g_scale = float(nd)
+        rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale,
+                        divergence=t.divergence_max_g or None)   # 0: no guard
+        ipopt = merged(merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
+                              FULL_STEPS), KKT_REFINEMENT)
+        return nd / zz1_full, g_scale, rule, ipopt
+
     p_last, b_last = stages[-1]
 
     c0, _, _ = model.compliance(x, stages[0][0], stages[0][1])   # kept: stage 0 starts here
@@ -130,14 +150,19 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     lam = None if warm is None or warm["lam_g"] is None else {
         "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"],
         "critical": [tuple(q) for q in warm["critical"]]}
-    x_warm, beta_warm = x, stages[0][1]
+    x_warm, beta_warm = cells.active_values(x), stages[0][1]
     for rnd in range(t.max_exchange_rounds + 1):
         for stage, (p, beta) in enumerate(stages):
+            if cells_of(stage) != cells.c:   # the design on this stage's cells
+                x_active = cells.active_values(x)
+                cells = model.use_design_cells(cells_of(stage))
+                x = cells.of_active(x_active)
+            scale, g_scale, stop_rule, ipopt_defaults = scaled(model.n_design)
             target.prepare(robot, grid, None, critical)
             nlp = TopologyNLP(model, robot, grid, critical, target, p, beta,
                               t.constraint_margin, scale, g_scale, const, profile=profile,
                               adaptive=t.hessian == "adaptive")
-            start = _warm_multipliers(lam, critical) \
+            start = _warm_multipliers(lam, critical, model.n_design) \
                 if lam and t.warm_start_multipliers else None
             last = stage == len(stages) - 1
             # continuation stages only move the design towards the next beta; the last
@@ -188,7 +213,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                 calls.append(out.iterations)
             x = np.clip(out.x, 0.0, 1.0)
             if rnd == 0 and beta <= t.warm_start_beta:
-                x_warm, beta_warm = x, beta
+                x_warm, beta_warm = cells.active_values(x), beta
             status, ok, sent = out.status, out.success, out.options_sent
             if out.lam_g is not None:
                 lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
@@ -203,7 +228,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                             "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
                             "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
                             "n_critical": len(critical), "fe_solves": nlp.evaluations,
-                            "start_fe_solves": lift_fe, "start_lift": lift})
+                            "start_fe_solves": lift_fe, "start_lift": lift,
+                            "design_cell_elements": cells.c, "n_design": model.n_design})
             log(f"    {label} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
                 f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
                 f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "
@@ -271,8 +297,11 @@ def _add_solver_time(out, solver_time, solver_calls):
         solver_calls[key] = solver_calls.get(key, 0) + value
 
 
-def _warm_multipliers(lam, critical):
-    """Multipliers of the previous stage for this stage's constraints (new ones at 0)."""
+def _warm_multipliers(lam, critical, n):
+    """Multipliers of the previous stage for this stage's constraints (new ones at 0);
+    None where its design variables were others (another cell size)."""
+    if lam["lam_x0"] is not None and np.size(lam["lam_x0"]) != n:
+        return None
     old = {q: v for q, v in zip(lam["critical"], np.asarray(lam["lam_g0"]).ravel())}
     return {"lam_x0": lam["lam_x0"], "lam_g0": np.array([old.get(tuple(q), 0.0)
                                                           for q in critical])}

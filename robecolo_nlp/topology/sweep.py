@@ -120,6 +120,6 @@ def final_design(res, model):
     """A warm start from ``res``'s final design at its final beta, with its critical
     configurations (``solve_topology`` then reruns the final stage only)."""
     warm = dict(res.warm_start)
-    warm["x"] = res.rho[model.active]
+    warm["x"] = res.rho[model.active]   # an active-element field, as ``x_warm``
     warm["beta"] = res.simp["beta_final"]
     return warm

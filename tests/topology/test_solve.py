@@ -77,8 +77,10 @@ def test_result_values_follow_from_the_spec(solved, coarse, PAPER):
         h["iterations"] for h in data["history"])
 
 
-def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng, PAPER):
-    """g (eroded design) and f (dilated design) against central differences at beta = 8."""
+@pytest.mark.parametrize("cells", [1, 2])
+def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng, PAPER, cells):
+    """g (eroded design) and f (dilated design) against central differences at beta = 8,
+    with one design variable per element and on the continuation stages' 2 x 2 cells."""
     from dataclasses import replace
 
     s, _ = coarse
@@ -87,6 +89,7 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
     # factor), and rho_min = 1e-3 keeps the stiffness matrix well conditioned
     s = replace(s, topology=replace(s.topology, linear_solver="superlu", rho_min=1e-3))
     model = LinkDesignModel(s, PAPER.l1)
+    model.use_design_cells(cells)
     robot = RobotData.from_spec(s, PAPER)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     nlp = TopologyNLP(model, robot, grid, [(0, 0), (440, 1)], KTarget(3.0), 3.0, 8.0, 0.0, 1.0, 1.0,
@@ -123,7 +126,10 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
         xm[i] -= h
         return (model.compliance(xp, 3.0, 8.0)[0] - model.compliance(xm, 3.0, 8.0)[0]) / (2 * h)
 
-    for i in rng.choice(model.n_design, 4, replace=False):
+    # as for g: variables whose compliance derivatives are far below the largest measure
+    # the solver's round-off of c (measured: a 2 x 2 cell at 1e-7 of the largest)
+    sensitive = np.nonzero(np.abs(dc).max(axis=0) >= 1e-3 * np.abs(dc).max())[0]
+    for i in rng.choice(sensitive, 4, replace=False):
         # measured: truncation and solver round-off both ~1e-4 of the entry at this step
         fd = central(i, 1e-3)
         assert np.max(np.abs(fd - dc[:, i])) <= 3e-4 * np.abs(dc[:, i]).max()
@@ -284,3 +290,70 @@ def test_coarse_meshes_cap_the_final_beta(spec):
     assert beta_stages(with_element_size(spec, 0.004).topology) == (1, 2, 4, 8, 16, 32)
     assert beta_stages(replace(t, element_size_m=0.004)) == (1, 2, 4, 8, 16, 32)
     assert beta_stages(replace(t, element_size_m=0.2)) == (1.0,)   # at least the first
+
+
+def test_design_cells_embed_restrict_and_transpose(coarse, rng):
+    """The continuation stages' design variables: a cell's value reaches each of its active
+    elements, the cells' means undo that, and the gradient map is its transpose; every
+    active element is in one cell; c = 1 is one variable per element."""
+    _, model = coarse
+    one = model.use_design_cells(1)
+    assert one.n == model.active.size and model.n_design == model.active.size
+    cells = model.use_design_cells(2)
+    try:
+        assert model.n_design == cells.n < model.active.size
+        assert cells.sizes.sum() == model.active.size and cells.sizes.max() == 4
+        x = rng.uniform(0.0, 1.0, cells.n)
+        rho = model.embed(x)
+        assert np.all(rho[model.passive] == 1.0)
+        np.testing.assert_array_equal(rho[model.active], x[cells.cell_of_active])
+        np.testing.assert_allclose(model.design_of(rho), x, rtol=1e-15)
+        g = rng.normal(size=(model.active.size, 3))
+        np.testing.assert_allclose(x @ model.to_design(g), cells.active_values(x) @ g,
+                                   rtol=1e-12)
+        # a cell is a 2 x 2 block of the grid
+        iy, ix = (np.asarray(i)[model.active] for i in model.mesh.grid_index)
+        for cell in rng.choice(cells.n, 5, replace=False):
+            members = cells.cell_of_active == cell
+            assert np.ptp(iy[members] // 2) == 0 and np.ptp(ix[members] // 2) == 0
+            assert np.ptp(iy[members]) <= 1 and np.ptp(ix[members]) <= 1
+    finally:
+        model.use_design_cells(1)
+
+
+def test_design_cell_size_follows_the_filter_radius(spec):
+    from robecolo_nlp.topology.design import design_cell_elements
+
+    # the shipped spec: R = 6.37 mm; 3 element sizes per R -> 2 x 2 at 1 mm, 1 from 2 mm
+    assert design_cell_elements(0.00637, 0.001, 3.0) == 2
+    assert design_cell_elements(0.00637, 0.002, 3.0) == 1
+    assert design_cell_elements(0.00637, 0.0005, 3.0) == 4
+    assert design_cell_elements(0.00637, 0.001, 0.0) == 1   # 0: one per element
+    assert design_cell_elements(0.003, 0.001, 3.0) == 1
+
+
+def test_continuation_on_design_cells_then_one_variable_per_element(coarse, PAPER):
+    """``topology.filter_radius_per_design_cell`` = 1.2 at 4 mm: 2 x 2 cells in every
+    continuation stage, one variable per element in the last; the result, its warm start
+    and a warm-started further k (from beta = 16: a stage on cells again) are on elements,
+    converged and verified."""
+    from dataclasses import replace
+
+    s, model = coarse
+    s = replace(s, topology=replace(s.topology, filter_radius_per_design_cell=1.2,
+                                    warm_start_beta=16.0))
+    cfg = load_solver_config("ipopt.toml")
+    cold = solve_topology(s, PAPER, 3.0, cfg, model=model, log=lambda *a: None)
+    cells = [h["design_cell_elements"] for h in cold.history]
+    assert cells[:-1] == [2] * (len(cells) - 1) and cells[-1] == 1
+    assert cold.history[0]["n_design"] < cold.history[-1]["n_design"] == model.active.size
+    assert cold.solver["converged"], cold.solver["status"]
+    assert cold.verification["satisfied"] and cold.extra["part"]["satisfied"]
+    assert cold.mesh["n_design_variables"] == model.active.size == model.n_design
+    assert cold.warm_start["x"].shape == (model.active.size,) and cold.warm_start["beta"] == 16
+    warm = solve_topology(s, PAPER, 4.0, cfg, model=model, log=lambda *a: None,
+                          warm=cold.warm_start)
+    assert [h["beta"] for h in warm.history][:2] == [16.0, 32.0]
+    assert [h["design_cell_elements"] for h in warm.history][:2] == [2, 1]
+    assert warm.solver["converged"] and warm.verification["satisfied"]
+    assert model.n_design == model.active.size   # the shared model is left on elements
