@@ -26,9 +26,11 @@ PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, 
                 "paper")
 
 
-def factor_solve_time(model, density, p=3.0, repeats=5):
+def factor_solve_time(model, density, p=3.0, repeats=9):
     """Median wall time of one factorisation + the two back-solves of the optimiser
-    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms)."""
+    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms; and 9
+    repeats, not 5: a busy second of the machine once made the median of 5 82.6 ms against
+    ~52 ms)."""
     w = model.simp_weights(density, p)
     times = []
     for r in range(repeats):
@@ -118,10 +120,12 @@ def print_profile(name, prof, t_fs):
             continue
         n = prof.get(count, "") if count else ""
         print(f"| {label} | {prof[key]:.2f} | {n} | {prof[key] / its * 1e3:.1f} |")
+    own = prof.get("per_iteration_over_factorisation")
     print(f"per iteration: whole solve {prof['wall_s'] / its / t_fs:.2f} x, inside the solver "
-          f"calls {prof['solver_calls_wall_s'] / its / t_fs:.2f} x one factorisation + solve; "
-          f"whole solve {prof['per_iteration_over_factorisation']:.2f} x the mean of its own "
-          f"({prof['one_factorisation_and_solve_s'] * 1e3:.1f} ms)")
+          f"calls {prof['solver_calls_wall_s'] / its / t_fs:.2f} x one factorisation + solve"
+          + ("" if own is None else
+             f"; whole solve {own:.2f} x the mean of its own "
+             f"({prof['one_factorisation_and_solve_s'] * 1e3:.1f} ms)"))
 
 
 if __name__ == "__main__":

@@ -173,6 +173,17 @@ class Table:
                             f"allowed keys are: {allowed}")
 
 
+def _radius_per_cell(t, default):
+    """topology.filter_radius_per_design_cell: 0 (one design variable per element) or >= 1
+    (a cell no wider than the filter radius)."""
+    value = t.number("filter_radius_per_design_cell", default, low=0.0)
+    if 0.0 < value < 1.0:
+        raise SpecError(f"{t._name('filter_radius_per_design_cell')}: must be 0 (one design "
+                        f"variable per element) or >= 1 (cells at most a filter radius "
+                        f"wide), got {value!r}")
+    return value
+
+
 def _unit(unit):
     return f" ({unit})" if unit else ""
 
@@ -595,8 +606,7 @@ def _parse_topology(t: Table) -> TopologySpec:
         divergence_max_g=t.number("divergence_max_g", d.divergence_max_g, low=0.0),
         beta_element_limit_m=t.number("beta_element_limit_m", d.beta_element_limit_m,
                                       low=0.0, low_open=True, unit=" m"),
-        filter_radius_per_design_cell=t.number("filter_radius_per_design_cell",
-                                               d.filter_radius_per_design_cell, low=0.0),
+        filter_radius_per_design_cell=_radius_per_cell(t, d.filter_radius_per_design_cell),
         critical_band=t.number("critical_band", d.critical_band, low=0.0, high=0.5),
         critical_per_round=t.integer("critical_per_round", d.critical_per_round, low=1),
         stop_rel_change=t.number("stop_rel_change", d.stop_rel_change, low=0.0),

@@ -53,6 +53,8 @@ def test_shipped_spec_loads(raw):
      ["topology.filter_radius_per_design_cell", ">= 0.0"]),
     (lambda d: d["topology"].__setitem__("filter_radius_per_design_cell", "two"),
      ["topology.filter_radius_per_design_cell"]),
+    (lambda d: d["topology"].__setitem__("filter_radius_per_design_cell", 0.5),
+     ["topology.filter_radius_per_design_cell", "0", ">= 1"]),
     (lambda d: d["topology"].__setitem__("hessian", "exact"),
      ["topology.hessian", "'adaptive'", "'diagonal'", "'lbfgs'"]),
     (lambda d: d["topology"].__setitem__("blas_threads", -1), ["topology.blas_threads", ">= 0"]),

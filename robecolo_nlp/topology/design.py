@@ -1,7 +1,8 @@
 """The design model of a proximal link: densities -> filter -> projection -> SIMP -> FE.
 
-Flow (docs/MODEL.md sections 7, 10 and 12): design densities x of the
-non-passive elements -> ``embed`` (passive ring elements fixed at 1) -> cone
+Flow (docs/MODEL.md sections 7, 10 and 12): design densities x (one per non-passive
+element, or per cell of c x c of them: ``use_design_cells``, section 10.0.1) -> ``embed``
+(each element its cell's value, passive ring elements fixed at 1) -> cone
 density filter H -> three smooth Heaviside projections of the one filtered
 field (the robust formulation of Wang, Lazarov & Sigmund 2011): the *eroded*
 design (threshold eta_e > 1/2, the thinnest part the workshop can make), the
@@ -144,11 +145,11 @@ def design_cell_elements(radius, h, radius_per_cell):
     ``radius_per_cell`` (at least 1; ``radius_per_cell`` = 0: 1, a variable per element).
 
     Used in the continuation stages (the final stage has one variable per element).  Why
-    (docs/MODEL.md section 10.0): the filter smooths the design over its radius, so a
+    (docs/MODEL.md section 10.0.1): the filter smooths the design over its radius, so a
     design on cells of a third of it makes nearly the same filtered fields, while IPOPT's
     KKT system shrinks 4 times at 1 mm (R = 6.4 mm: 2 x 2 cells), and with it IPOPT's own
     work (MUMPS's analysis is quadratic in the variables beside the three dense rows);
-    on the coarse meshes (R <= 3.2 elements) c = 1."""
+    c = 1 wherever R < 2 ``radius_per_cell`` elements (by default from 2 mm)."""
     if radius_per_cell <= 0:
         return 1
     return max(1, int(np.floor(radius / (radius_per_cell * h) * (1 + 1e-9))))
@@ -222,7 +223,7 @@ class LinkDesignModel:
         self.passive = self.mesh.passive
         self.active = np.nonzero(~self.passive)[0]   # the non-passive elements
         # the design variables: one per active element, or on cells of c x c of them
-        # (``use_design_cells``: the continuation stages, docs/MODEL.md section 10.0)
+        # (``use_design_cells``: the continuation stages, docs/MODEL.md section 10.0.1)
         self._design_cells = {}
         self.use_design_cells(1)
         # the cone filter of fe.link.density_filter as a grid convolution (FFT); passive
@@ -268,12 +269,12 @@ class LinkDesignModel:
         return self.design_cells.to_design(g_active)
 
     def designs(self, x, beta):
-        """The three projected designs of the design densities x (active elements).
+        """The three projected designs of the design variables x (``embed``).
 
         The last one is kept: the constraints and the objective of one point need the
         same filtered field, which then costs one filter product, not two.
         """
-        key = (np.asarray(x, float).tobytes(), float(beta))
+        key = (np.asarray(x, float).tobytes(), float(beta), self.design_cells.c)
         if self.__dict__.get("_designs_key") == key:
             return self._designs
         ls = self.length_scale
@@ -300,7 +301,7 @@ class LinkDesignModel:
             comp, _ = self.fe.analyse(weights, sensitivities=False)
             return np.array([comp[0, 0], comp[0, 1], comp[1, 1]]), None, comp
         # the last point is kept: a solve's first stage starts where its q* was chosen
-        key = (np.asarray(x, float).tobytes(), float(p), float(beta))
+        key = (np.asarray(x, float).tobytes(), float(p), float(beta), self.design_cells.c)
         if self.__dict__.get("_compliance_key") == key:
             return self._compliance
         c, dc_dw = self.fe.translational(weights)

@@ -6,9 +6,10 @@ s.t.   g(c) <= 0    the reliability target's rows (``targets``) in the eroded de
                     u_lim^2) / u_lim^2 at every (configuration, load) in q*; for a failure
                     probability, one row on a sample quantile of the worst deflection
 
-Variables x: densities of the design (non-passive) elements.  One FE
-factorisation per distinct x (cached) serves the value and the Jacobian of g
-at every configuration in q* and all four moduli.  IPOPT reads the functions
+Variables x: the design variables of ``LinkDesignModel`` (one per non-passive element, or
+per cell of them in the continuation stages).  One FE factorisation per distinct x (the
+last few kept) serves the value and the Jacobian of g at every configuration in q* and all
+four moduli.  IPOPT reads the functions
 as CasADi Callbacks with exact first derivatives and, with
 ``topology.hessian = "adaptive"`` (the default) or ``"diagonal"``, a diagonal
 positive-definite Hessian of the Lagrangian (the convex separable curvature of
@@ -32,6 +33,7 @@ import numpy as np
 
 from ..errors import check_interrupt
 from ..solvers.drivers import Problem, buffer_array
+from .restore import BISECTIONS
 
 
 def worst_configurations(ud, existing, per_load=2, tol=1e-9, u_max=None):
@@ -89,9 +91,9 @@ class TopologyNLP:
         self._recent = {}   # key -> the evaluation at that x, the last CACHED_POINTS kept
         self.evaluations = 0
 
-    #: evaluations kept: a feasible start's refinement ends on its feasible end, not
-    #: necessarily on the point it evaluated last, and the stage starts from it
-    CACHED_POINTS = 3
+    #: evaluations kept: a feasible start's refinement or bisection ends on its feasible
+    #: end, which can be up to BISECTIONS + 1 evaluations back, and the stage starts there
+    CACHED_POINTS = BISECTIONS + 2
 
     def _ensure(self, x):
         key = x.tobytes()

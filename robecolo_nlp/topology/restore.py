@@ -48,7 +48,10 @@ def feasible_start(nlp, x, g_scale, upper=None):
 
     ``upper``: the lifted densities are capped there (the largest start IPOPT leaves
     unmoved, ``Driver.unmoved_start``), so that the stage starts from the very point
-    evaluated last here, and IPOPT's first evaluation is no new FE solve."""
+    evaluated last here, and IPOPT's first evaluation is no new FE solve (x itself is
+    capped there first)."""
+    if upper is not None:
+        x = np.minimum(x, upper)
     d = 1.0 - x
 
     def point(t):

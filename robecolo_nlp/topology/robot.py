@@ -106,7 +106,7 @@ class RobotData:
         mapped over q*, and the chain rule through a = coef . c: the rows of q* written
         out symbolically in c (until session 7) made 12 000 instructions a row and
         1.1 ms an evaluation at |q*| = 17, five evaluations an IPOPT iteration, plus 48 ms
-        to build at every stage (docs/MODEL.md section 10.0)."""
+        to build at every stage (docs/MODEL.md section 10.0.1)."""
         cols = np.array([i for i, _ in critical], int)
         coef = grid.coef[:, :, cols]                                  # (2, 3, m)
         units = grid.units[:, cols]                                   # (4, m)

@@ -56,7 +56,7 @@ FULL_STEPS = {"ipopt": {"accept_every_trial_step": "yes"}}
 
 #: IPOPT refines its KKT solve only when the residual asks for it (its default: at least
 #: one refinement step every solve; measured at 1 mm: 0.28 s of IPOPT's 3.18 s, the
-#: iterates unchanged to 1e-11 in zz1R: docs/MODEL.md section 10.0)
+#: iterates unchanged to 1e-11 in zz1R: docs/MODEL.md section 10.0.1)
 KKT_REFINEMENT = {"ipopt": {"min_refinement_steps": 0}}
 
 
@@ -105,12 +105,12 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     coarse = design_cell_elements(model.length_scale.radius_m, model.mesh.h,
                                   t.filter_radius_per_design_cell)
 
-    def cells_of(stage):
+    def cells_of(stage, n_stages):
         """The stage's design cells: c x c elements in the continuation stages, one per
-        element in the last (docs/MODEL.md section 10.0)."""
-        return 1 if stage == len(stages) - 1 else coarse
+        element in the last (docs/MODEL.md section 10.0.1)."""
+        return 1 if stage == n_stages - 1 else coarse
 
-    cells = model.use_design_cells(cells_of(0))
+    cells = model.use_design_cells(cells_of(0, len(stages)))
     if warm is not None:   # a warm start's x is an active-element field (``x_warm``)
         x = np.clip(cells.of_active(warm["x"]), 0.0, 1.0)
     elif rho0 is not None:
@@ -119,6 +119,9 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
         x = np.full(model.n_design, t.initial_density)
     const = robot.m2 * lengths.l1 ** 2
     zz1_full = float(model.element_inertia.sum())
+
+    def ipopt_defaults_of(nd):
+        return scaled(nd)[3]
 
     def scaled(nd):
         """(scale, g_scale, stop rule, IPOPT's problem defaults) for nd design variables.
@@ -137,12 +140,18 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
 
     p_last, b_last = stages[-1]
 
-    c0, _, _ = model.compliance(x, stages[0][0], stages[0][1])   # kept: stage 0 starts here
+    fe0 = dict(model.fe.stats)
+    # stage 0 starts inside IPOPT's unmoved box (below) and on the point q* is chosen at:
+    # the design model keeps that evaluation
+    box = driver.unmoved_start(_stage_defaults(ipopt_defaults_of(model.n_design), False,
+                                               _primal(0, 0, warm, rho0)))
+    if box is not None:
+        x = np.clip(x, *box)
+    c0, _, _ = model.compliance(x, stages[0][0], stages[0][1])
     critical = target.initial_critical(robot, grid, c0)
     if warm is not None:   # the previous q* first, then whatever this target adds
         critical = list(dict.fromkeys([tuple(q) for q in warm["critical"]] + critical))
     history, total_iter, total_evals = [], 0, 0
-    fe0 = dict(model.fe.stats)
     profile = Profile()
     solver_time, solver_calls = {}, {}
     lifting = {"s": 0.0, "fe_solves": 0}   # the feasible starts, between the solver calls
@@ -153,9 +162,9 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     x_warm, beta_warm = cells.active_values(x), stages[0][1]
     for rnd in range(t.max_exchange_rounds + 1):
         for stage, (p, beta) in enumerate(stages):
-            if cells_of(stage) != cells.c:   # the design on this stage's cells
+            if cells_of(stage, len(stages)) != cells.c:   # the design on this stage's cells
                 x_active = cells.active_values(x)
-                cells = model.use_design_cells(cells_of(stage))
+                cells = model.use_design_cells(cells_of(stage, len(stages)))
                 x = cells.of_active(x_active)
             scale, g_scale, stop_rule, ipopt_defaults = scaled(model.n_design)
             target.prepare(robot, grid, None, critical)
@@ -169,10 +178,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             # stage is solved until the stopping rule or the iteration limit
             cap = t.max_iter_per_stage if last else \
                 min(t.max_iter_continuation_stage, t.max_iter_per_stage)
-            # a stage from a previous design: IPOPT's primal warm start (the file wins)
-            primal = rnd > 0 or stage > 0 or warm is not None or rho0 is not None
-            defaults = merged(ipopt_defaults, WARM_START if start else
-                              PRIMAL_WARM_START if primal else {})
+            defaults = _stage_defaults(ipopt_defaults, bool(start),
+                                       _primal(rnd, stage, warm, rho0))
             # IPOPT would move a start this close to a bound and evaluate the moved point (an
             # FE solve more): move it first, and keep the lift below the same cap, so that
             # IPOPT starts on the point the lift evaluated last
@@ -200,13 +207,16 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                 # divergence_max_g): the stage ends at its best feasible iterate
                 log(f"    {label} round {rnd} p={p:g} beta={beta:g}: diverged after "
                     f"{stage_iterations} it; the stage ends at its best feasible iterate")
+            # (max g at the stage's last iterate: evaluated, no FE solve)
             if not last and not out.success and cap < t.max_iter_per_stage and \
-                    nlp.max_g(np.clip(out.x, 0, 1)) > t.constraint_margin:
-                # never sharpen an infeasible design: finish this stage first
+                    nlp.max_g(np.clip(out.x, 0.0, 1.0)) > t.constraint_margin:
+                # never sharpen an infeasible design: finish this stage first (from inside
+                # IPOPT's unmoved box, so that the start IPOPT evaluates is the one recorded)
+                finish = merged(ipopt_defaults, PRIMAL_WARM_START)
                 out = driver.solve(nlp.as_problem(t.hessian, t.formulation),
-                                   np.clip(out.x, 0.0, 1.0), max_iter=t.max_iter_per_stage - cap,
-                                   stop_rule=stop_rule,
-                                   defaults=merged(ipopt_defaults, PRIMAL_WARM_START))
+                                   _inside(out.x, driver.unmoved_start(finish)),
+                                   max_iter=t.max_iter_per_stage - cap,
+                                   stop_rule=stop_rule, defaults=finish)
                 _add_solver_time(out, solver_time, solver_calls)
                 stage_iterations += out.iterations
                 stage_wall += out.wall_s
@@ -286,6 +296,23 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     verification["part_satisfied"] = section["satisfied"]
     solver["success"] = bool(solver["success"] and section["satisfied"])
     return result
+
+
+def _primal(rnd, stage, warm, rho0):
+    """A stage from a previous design (IPOPT's primal warm start)."""
+    return rnd > 0 or stage > 0 or warm is not None or rho0 is not None
+
+
+def _stage_defaults(ipopt_defaults, with_multipliers, primal):
+    """The stage's problem defaults: IPOPT's warm start from multipliers, its primal warm
+    start from a previous design, or a cold start (a solver file's options win)."""
+    return merged(ipopt_defaults, WARM_START if with_multipliers else
+                  PRIMAL_WARM_START if primal else {})
+
+
+def _inside(x, box):
+    """x clipped to the solver's unmoved box (``Driver.unmoved_start``), or to [0, 1]."""
+    return np.clip(x, *(box or (0.0, 1.0)))
 
 
 def _add_solver_time(out, solver_time, solver_calls):
@@ -400,7 +427,10 @@ def solve_k_values(spec, lengths, k_values, solver_config, log=print, model=None
     from .sweep import solve_k_sweep
 
     model = model or LinkDesignModel(spec, lengths.l1)
-    log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables), "
+    c = design_cell_elements(model.length_scale.radius_m, model.mesh.h,
+                             spec.topology.filter_radius_per_design_cell)
+    log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables"
+        + (f"; on {c} x {c} cells in the continuation stages" if c > 1 else "") + "), "
         f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
     return model, solve_k_sweep(spec, lengths, k_values, solver_config, model, log=log,
                                 solve=solve_topology)

@@ -174,17 +174,18 @@ def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
     assert res.solver["options_sent"]["ipopt"]["theta_max_fact"] == pytest.approx(
         s.topology.constraint_margin * model.n_design)
     assert res.solver["options_sent"]["ipopt"]["min_refinement_steps"] == 0
-    # one FE solve an iteration: each stage after the first starts on the point its
-    # feasible start evaluated last (inside IPOPT's unmoved box), the first on the point
-    # its q* was chosen at (the design model keeps it: no FE solve of its own)
+    # one FE solve an iteration: each stage after the first starts on a point its
+    # feasible start evaluated (inside IPOPT's unmoved box), the first on the point its q*
+    # was chosen at
     first, *later = res.history
-    assert first["fe_solves"] == first["iterations"] + 1
+    assert first["fe_solves"] == first["iterations"] + 1   # its start and one an iteration
     for h in later:
         if len(h["solver_calls"]) == 1:
             assert h["fe_solves"] == h["iterations"] + h["start_fe_solves"], h
-    # the factorisations: the stages' (the first's start a cache hit) and the final 3 x 3
-    # compliance of the result
-    assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history)
+    # the factorisations: the one q* was chosen at (the design model keeps it for the first
+    # stage's start, which the first stage's fe_solves counts too), the stages', the final
+    # 3 x 3 compliance of the result
+    assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history) + 1
 
 
 def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):
@@ -356,4 +357,35 @@ def test_continuation_on_design_cells_then_one_variable_per_element(coarse, PAPE
     assert [h["beta"] for h in warm.history][:2] == [16.0, 32.0]
     assert [h["design_cell_elements"] for h in warm.history][:2] == [2, 1]
     assert warm.solver["converged"] and warm.verification["satisfied"]
-    assert model.n_design == model.active.size   # the shared model is left on elements
+
+
+def test_a_failed_solve_leaves_the_shared_model_on_elements(coarse, PAPER, monkeypatch):
+    """A solve that stops mid-continuation (here: its feasible start raises at beta = 4,
+    a stage on cells) leaves a passed-in model with one design variable per element."""
+    from dataclasses import replace
+
+    from robecolo_nlp.topology import solve as solve_module
+
+    s, model = coarse
+    s = replace(s, topology=replace(s.topology, filter_radius_per_design_cell=1.2))
+
+    def failing(nlp, x, g_scale, upper=None):
+        if nlp.beta >= 4:
+            assert model.n_design < model.active.size   # on cells here
+            raise RuntimeError("stop")
+        return x, 0.0
+
+    monkeypatch.setattr(solve_module, "feasible_start", failing)
+    with pytest.raises(RuntimeError, match="stop"):
+        solve_topology(s, PAPER, 3.0, load_solver_config("ipopt.toml"), model=model,
+                       log=lambda *a: None)
+    assert model.n_design == model.active.size
+
+
+def test_warm_multipliers_of_other_design_variables_are_dropped():
+    from robecolo_nlp.topology.solve import _warm_multipliers
+
+    lam = {"lam_x0": np.zeros(10), "lam_g0": np.array([1.0, 2.0]), "critical": [(0, 0), (5, 1)]}
+    assert _warm_multipliers(lam, [(5, 1), (7, 0)], 12) is None
+    kept = _warm_multipliers(lam, [(5, 1), (7, 0)], 10)
+    np.testing.assert_array_equal(kept["lam_g0"], [2.0, 0.0])

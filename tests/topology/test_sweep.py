@@ -169,8 +169,10 @@ def test_feasible_start_lifts_only_an_infeasible_start_and_just_enough():
 
 def test_feasible_start_below_a_cap_ends_on_a_point_it_evaluated():
     """With ``upper`` (the largest start IPOPT leaves unmoved), the lifted densities stay
-    at or below it, and the point returned is one the lift evaluated (the stage's first
-    evaluation is then a cache hit)."""
+    at or below it, and the point returned is one of the last evaluations the NLP keeps
+    (the stage's first evaluation is then a cache hit), with Newton steps and without a
+    Jacobian (doubling and bisection)."""
+    from robecolo_nlp.topology.nlp import TopologyNLP
     from robecolo_nlp.topology.restore import feasible_start
 
     class Recording(LinearNLP):
@@ -182,12 +184,21 @@ def test_feasible_start_below_a_cap_ends_on_a_point_it_evaluated():
             self.points.append(np.array(x))
             return super().constraints(x)
 
+    class RecordingWithoutJacobian(Recording):
+        def constraints(self, x):
+            return super().constraints(x)[0], None
+
+    kept = TopologyNLP.CACHED_POINTS
     x = np.array([1e-4, 0.2, 0.9999, 0.6])
+    for need in (0.5, 0.55, 0.6, 0.7):
+        for nlp in (Recording(need), RecordingWithoutJacobian(need)):
+            lifted, t = feasible_start(nlp, x, 10.0, upper=0.9999)
+            assert t > 0 and np.all(lifted <= 0.9999) and np.all(lifted >= x)
+            assert np.mean(lifted) >= need - 1e-12
+            assert any(p.tobytes() == lifted.tobytes() for p in nlp.points[-kept:]), \
+                (need, type(nlp).__name__, len(nlp.points))
     nlp = Recording(0.5)
     lifted, t = feasible_start(nlp, x, 10.0, upper=0.9999)
-    assert t > 0 and np.all(lifted <= 0.9999) and np.all(lifted >= x)
-    assert np.mean(lifted) >= 0.5 - 1e-12
-    assert any(p.tobytes() == lifted.tobytes() for p in nlp.points)
     # the capped element adds nothing along the lift (nor to the Newton slope): the
     # smallest feasible t is 0.2 / (the other three's room, 2.1999), found to within 1/8
     t_star = 0.2 / 2.1999

@@ -219,3 +219,11 @@ def test_k_target_rows_equal_the_grid_deflections_and_their_derivatives(setting)
     # no configuration: no rows
     g0, dg0 = KTarget(3.0).constraint(robot, grid, [], margin)(c)
     assert g0.shape == (0,) and dg0.shape == (0, 3)
+    # a pickled robot (process runners) rebuilds its row functions: the same rows
+    import pickle
+
+    again = pickle.loads(pickle.dumps(robot))
+    assert "_row_functions" not in again.__dict__
+    g2, dg2 = KTarget(3.0).constraint(again, grid, critical, margin)(c)
+    np.testing.assert_array_equal(g2, g)
+    np.testing.assert_array_equal(dg2, dg)

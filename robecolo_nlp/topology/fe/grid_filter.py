@@ -58,7 +58,7 @@ class GridConvolution:
 class FilterOperator:
     """The design model's filter: ``forward(rho)`` = rho_tilde (passive elements keep
     their density), ``adjoint_active(u)`` = the transposed filter's rows of the
-    design variables (``active``) applied to u (n,) or (n, k)."""
+    non-passive elements (``active``) applied to u (n,) or (n, k)."""
 
     def __init__(self, mesh, radius, boundary, passive, active):
         if boundary not in ("normalised", "void"):

@@ -149,7 +149,7 @@ class CondensedLink:
         t2 = time.perf_counter()
         self.stats["factorisations"] += 1
         self.stats["factor_s"] += t1 - t0    # assembly and numeric factorisation
-        self.stats["solve_s"] += t2 - t1     # the three back-solves
+        self.stats["solve_s"] += t2 - t1     # the back-solves (two or three)
         return x
 
     def force_displacements(self, weights):
