@@ -120,6 +120,7 @@ def test_ipopt_evaluates_a_start_inside_its_unmoved_box_only_there():
     import casadi as ca
 
     from robecolo_nlp.solvers.drivers import make_driver
+    from robecolo_nlp.topology.nlp import NumericFunction
     from robecolo_nlp.topology.solve import PRIMAL_WARM_START, WARM_START
 
     driver = make_driver(load_solver_config("ipopt.toml"), "topology")
@@ -135,53 +136,15 @@ def test_ipopt_evaluates_a_start_inside_its_unmoved_box_only_there():
         if not any(np.array_equal(x, s) for s in seen):
             seen.append(x)
 
-    class Quadratic(ca.Callback):
-        def __init__(self):
-            ca.Callback.__init__(self)
-            self.construct("f", {"enable_fd": False})
+    def value(x):
+        record(x)
+        return [float(np.sum((x - 0.3) ** 2))]
 
-        def get_n_in(self):
-            return 1
+    def gradient(x):
+        record(x)
+        return (2.0 * (x - 0.3))[None, :]
 
-        def get_n_out(self):
-            return 1
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense(n, 1)
-
-        def eval(self, arg):
-            record(arg[0])
-            return [ca.sumsqr(arg[0] - 0.3)]
-
-        def has_jacobian(self):
-            return True
-
-        def get_jacobian(self, name, inames, onames, opts):
-            class Gradient(ca.Callback):
-                def __init__(self):
-                    ca.Callback.__init__(self)
-                    self.construct(name, {"enable_fd": False})
-
-                def get_n_in(self):
-                    return 2
-
-                def get_n_out(self):
-                    return 1
-
-                def get_sparsity_in(self, i):
-                    return ca.Sparsity.dense(n, 1) if i == 0 else ca.Sparsity(1, 1)
-
-                def get_sparsity_out(self, i):
-                    return ca.Sparsity.dense(1, n)
-
-                def eval(self, arg):
-                    record(arg[0])
-                    return [2 * (arg[0] - 0.3).T]
-
-            self.gradient = Gradient()   # casadi keeps no reference
-            return self.gradient
-
-    f = Quadratic()
+    f = NumericFunction("quadratic", n, 1, value, gradient)   # the topology NLP's Callback
     x = ca.MX.sym("x", n)
     x0 = np.array([0.0, 1.0, 0.5, 1e-6, 1 - 1e-6])
     for defaults in ({}, PRIMAL_WARM_START, WARM_START):
