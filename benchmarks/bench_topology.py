@@ -58,7 +58,7 @@ def main():
     model = LinkDesignModel(spec, PAPER.l1)
     print(f"topology mesh: {model.n} elements, {model.fe.n_reduced} DOFs, built in "
           f"{model.build_s:.2f} s, linear solver {model.fe.linear_solver}")
-    # two units: one factorisation + solve timed after the solve (the median of 5, back to
+    # two units: one factorisation + solve timed after the solve (the median of 9, back to
     # back), and the mean of the solve's own factorisations + solves (in the loop: the
     # caches hold IPOPT's and the callbacks' data between them)
     print("| solver file | solve | wall | iterations | per iteration | / factorisation+solve | "

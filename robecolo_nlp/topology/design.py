@@ -237,6 +237,11 @@ class LinkDesignModel:
         self.element_mass = np.full(n, el_mass)
         self.element_inertia = el_mass * (r2 + t.element_size_m ** 2 / 6.0)
 
+    def continuation_cell_elements(self, radius_per_cell):
+        """c of the continuation stages' c x c design cells on this mesh
+        (``design_cell_elements`` with the model's filter radius)."""
+        return design_cell_elements(self.length_scale.radius_m, self.mesh.h, radius_per_cell)
+
     def use_design_cells(self, c):
         """Make the design variables those of c x c cells (1: one per active element) for
         every method that takes x: ``n_design``, ``embed``, ``compliance``, ... ."""

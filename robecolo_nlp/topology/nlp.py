@@ -99,27 +99,26 @@ class TopologyNLP:
         key = x.tobytes()
         if key == self._key:
             return
-        if key in self._recent:
-            self._c, self._dc, self._g, self._dg, self._f, self._df = self._recent[key]
-            self._key = key
-            return
+        if key not in self._recent:
+            self._recent[key] = self._evaluate(x)
+            while len(self._recent) > self.CACHED_POINTS:
+                self._recent.pop(next(iter(self._recent)))
+        self._c, self._dc, self._g, self._dg, self._f, self._df = self._recent[key]
+        self._key = key
+
+    def _evaluate(self, x):
+        """(c, dc/dx, g, dg/dx, f, df/dx) at x: one FE solve (the design model's)."""
         c, dc, _ = self.model.compliance(x, self.penalty, self.beta)
         t1 = time.perf_counter()
         g, dg_dc = self.G(c)
-        self._g = self.g_scale * g
-        self._dg = self.g_scale * (dg_dc @ dc)
+        g, dg = self.g_scale * g, self.g_scale * (dg_dc @ dc)
         t2 = time.perf_counter()
         zz1, dzz1 = self.model.dilated_inertia(x, self.beta)
-        self._f, self._df = self.scale * zz1, self.scale * dzz1
         t3 = time.perf_counter()
-        self._c, self._dc = c, dc
-        self._key = key
-        self._recent[key] = (c, dc, self._g, self._dg, self._f, self._df)
-        while len(self._recent) > self.CACHED_POINTS:
-            self._recent.pop(next(iter(self._recent)))
         self.evaluations += 1
         self.profile.add("constraint_functions", t2 - t1)
         self.profile.add("objective", t3 - t2)
+        return c, dc, g, dg, self.scale * zz1, self.scale * dzz1
 
     def objective(self, x):
         """(f, df/dx) at the design densities x."""

@@ -18,7 +18,7 @@ from ..errors import SolveError, check_interrupt
 from ..solvers.config import merged
 from ..solvers.drivers import StopRule, make_driver
 from ..threads import blas_threads
-from .design import LinkDesignModel, beta_stages, design_cell_elements
+from .design import LinkDesignModel, beta_stages
 from .nlp import Profile, TopologyNLP
 from .part import analyse_part
 from .restore import feasible_start
@@ -102,8 +102,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
         # projection leaves gradients only on the boundary, and the design cannot move
         stages = [st for st in stages if st[1] >= warm["beta"]] or stages[-1:]
 
-    coarse = design_cell_elements(model.length_scale.radius_m, model.mesh.h,
-                                  t.filter_radius_per_design_cell)
+    coarse = model.continuation_cell_elements(t.filter_radius_per_design_cell)
 
     def cells_of(stage, n_stages):
         """The stage's design cells: c x c elements in the continuation stages, one per
@@ -119,9 +118,6 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
         x = np.full(model.n_design, t.initial_density)
     const = robot.m2 * lengths.l1 ** 2
     zz1_full = float(model.element_inertia.sum())
-
-    def ipopt_defaults_of(nd):
-        return scaled(nd)[3]
 
     def scaled(nd):
         """(scale, g_scale, stop rule, IPOPT's problem defaults) for nd design variables.
@@ -143,10 +139,8 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     fe0 = dict(model.fe.stats)
     # stage 0 starts inside IPOPT's unmoved box (below) and on the point q* is chosen at:
     # the design model keeps that evaluation
-    box = driver.unmoved_start(_stage_defaults(ipopt_defaults_of(model.n_design), False,
-                                               _primal(0, 0, warm, rho0)))
-    if box is not None:
-        x = np.clip(x, *box)
+    x = _inside(x, driver.unmoved_start(_stage_defaults(scaled(model.n_design)[3], False,
+                                                        _primal(0, 0, warm, rho0))))
     c0, _, _ = model.compliance(x, stages[0][0], stages[0][1])
     critical = target.initial_critical(robot, grid, c0)
     if warm is not None:   # the previous q* first, then whatever this target adds
@@ -184,8 +178,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
             # FE solve more): move it first, and keep the lift below the same cap, so that
             # IPOPT starts on the point the lift evaluated last
             box = driver.unmoved_start(defaults)
-            if box is not None:
-                x = np.clip(x, *box)
+            x = _inside(x, box)
             # an infeasible start costs IPOPT's full steps ~100 iterations, and can wreck
             # NLopt's MMA (restore.py): lift it first
             lift_fe = 0
@@ -212,7 +205,7 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
                     nlp.max_g(np.clip(out.x, 0.0, 1.0)) > t.constraint_margin:
                 # never sharpen an infeasible design: finish this stage first (from inside
                 # IPOPT's unmoved box, so that the start IPOPT evaluates is the one recorded)
-                finish = merged(ipopt_defaults, PRIMAL_WARM_START)
+                finish = _stage_defaults(ipopt_defaults, False, True)
                 out = driver.solve(nlp.as_problem(t.hessian, t.formulation),
                                    _inside(out.x, driver.unmoved_start(finish)),
                                    max_iter=t.max_iter_per_stage - cap,
@@ -427,8 +420,7 @@ def solve_k_values(spec, lengths, k_values, solver_config, log=print, model=None
     from .sweep import solve_k_sweep
 
     model = model or LinkDesignModel(spec, lengths.l1)
-    c = design_cell_elements(model.length_scale.radius_m, model.mesh.h,
-                             spec.topology.filter_radius_per_design_cell)
+    c = model.continuation_cell_elements(spec.topology.filter_radius_per_design_cell)
     log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables"
         + (f"; on {c} x {c} cells in the continuation stages" if c > 1 else "") + "), "
         f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
