@@ -35,7 +35,9 @@ def factor_solve_time(model, density, p=3.0, repeats=9):
     times = []
     for r in range(repeats):
         t0 = time.perf_counter()
-        model.fe.force_displacements(w * (1 + 1e-9 * r))  # a new matrix each time
+        # a new matrix each time (the FE model reuses the factor of the matrix it factorised
+        # last: the result's 3 x 3 compliance at the last point)
+        model.fe.force_displacements(w * (1 + 1e-9 * (r + 1)))
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
 

@@ -41,7 +41,8 @@ def feasible_start(nlp, x, g_scale, upper=None):
     feasible, scaled by ``g_scale``).  The smallest t with max g(x + t (1 - x)) <= 0 is
     found by Newton steps on t from the derivatives of the violated rows along 1 - x
     on log(1 + g) (``_log_violation``; each step aims ``OVERSHOOT`` beyond the linearised
-    root), refined by regula falsi when a step lands far past it; without derivatives,
+    root), refined by regula falsi when the derivatives at the feasible point do not place
+    it within ``RESOLUTION`` of the root (``_near_root``); without derivatives,
     or where the steps do not get there, by doubling from ``T0`` and bisection.  If even
     the full design (t = 1) is infeasible, x is returned unchanged with t = None (the
     solver reports what it can).
@@ -77,6 +78,8 @@ def feasible_start(nlp, x, g_scale, upper=None):
         t_new = min(1.0, t + (1.0 + OVERSHOOT) * step)
         g, slope = at(t_new)
         if g.max() <= 0.0:
+            if _near_root(g, slope, t_new):
+                return point(t_new), t_new
             return point(hi := _refine(at, lo, g_lo, t_new, g.max())), hi
         if t_new >= 1.0:
             return x, None
@@ -101,6 +104,23 @@ def _newton_step(g, slope):
         return None
     gv, sv = g[violated], slope[violated]
     return float(np.max(-(1.0 + gv) * np.log1p(gv) / sv))
+
+
+def _near_root(g, slope, t):
+    """Whether a feasible t is within RESOLUTION of the smallest feasible one, judged from
+    the derivatives at t alone: the tangent of a row's log(1 + g) at t reaches 0 at
+    t - L / L'; where L is convex along the lift (g falls like an inverse power of the
+    added material) that distance bounds the row's true one from above.  Saves the
+    regula falsi's evaluation after a Newton step that landed just past the root
+    (measured at 1 mm: 1 FE solve at the warm solves' first stage; docs/MODEL.md 10.0.2)."""
+    if slope is None:
+        return False
+    log_g = _log_violation(g)
+    d_log = slope / (1.0 + np.maximum(g, -1.0 + 1e-12))
+    falling = d_log < 0.0
+    if not np.any(falling):
+        return False
+    return float(np.min(log_g[falling] / d_log[falling])) <= RESOLUTION * t
 
 
 def _refine(at, lo, g_lo, hi, g_hi):

@@ -92,6 +92,35 @@ def test_both_linear_solvers_agree(rng):
     np.testing.assert_allclose(comps[0], comps[1], rtol=1e-9)
 
 
+@pytest.mark.parametrize("solver", ["superlu", "cholmod"])
+def test_a_solve_of_the_matrix_factorised_last_reuses_its_factor(solver, rng):
+    """The 3 x 3 compliance at the optimiser's last point: the same weights again cost the
+    back-solves only, and give what a model that never saw them factorises; new weights,
+    even one element apart, are factorised."""
+    dom = LinkDomain(0.12, width=0.04, hole_diameter=0.02, ring_width=0.003, thickness=0.02)
+    mesh = dom.mesh(0.004)
+    ra, ca_ = dom.rim_nodes(mesh, "A")
+    rb, cb = dom.rim_nodes(mesh, "B")
+    w = rng.uniform(0.1, 1.0, mesh.n_elements)
+
+    def model():
+        return CondensedLink(mesh, TieGroup(ra, ca_), TieGroup(rb, cb), NU, 0.02, solver)
+
+    fe = model()
+    c2, _ = fe.translational(w)
+    comp, _ = fe.analyse(w.copy(), sensitivities=False)
+    assert (fe.stats["factorisations"], fe.stats["reused_factorisations"]) == (1, 1)
+    fresh = model().analyse(w, sensitivities=False)[0]
+    np.testing.assert_allclose(comp, fresh, rtol=1e-12)
+    np.testing.assert_allclose(c2, [comp[0, 0], comp[0, 1], comp[1, 1]], rtol=1e-9)
+    w2 = w.copy()
+    w2[7] *= 1.5
+    fe.analyse(w2, sensitivities=False)
+    assert fe.stats["factorisations"] == 2
+    np.testing.assert_allclose(fe.analyse(w, sensitivities=False)[0], fresh, rtol=1e-12)
+    assert fe.stats["factorisations"] == 3
+
+
 def test_paper_link_mesh_size():
     mesh = LinkDomain(0.28).mesh(0.001)
     assert abs(mesh.n_elements - 22152) / 22152 < 0.01  # the paper's 22 152 elements

@@ -183,9 +183,10 @@ def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
         if len(h["solver_calls"]) == 1:
             assert h["fe_solves"] == h["iterations"] + h["start_fe_solves"], h
     # the factorisations: the one q* was chosen at (the design model keeps it for the first
-    # stage's start, which the first stage's fe_solves counts too), the stages', the final
-    # 3 x 3 compliance of the result
-    assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history) + 1
+    # stage's start, which the first stage's fe_solves counts too) and the stages'; the final
+    # 3 x 3 compliance of the result reuses the last point's factor (its back-solves only)
+    assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history)
+    assert res.solver["profile"]["fe_reused_factorisations"] == 1
 
 
 def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):

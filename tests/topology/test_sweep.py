@@ -203,3 +203,30 @@ def test_feasible_start_below_a_cap_ends_on_a_point_it_evaluated():
     # smallest feasible t is 0.2 / (the other three's room, 2.1999), found to within 1/8
     t_star = 0.2 / 2.1999
     assert t_star - 1e-12 <= t <= t_star * (1 + 1 / 8) + 1e-12
+
+
+def test_a_newton_step_that_lands_just_past_the_root_is_kept_without_refinement():
+    """``_near_root`` judges a feasible t from its derivatives: the tangent of log(1 + g)
+    back to 0.  Where log(1 + g) is convex along the lift, that distance bounds the true
+    one from above (so a kept t is within RESOLUTION of the root); a linear g lands within
+    it after one step (two evaluations: the start and the step)."""
+    from robecolo_nlp.topology.restore import RESOLUTION, _near_root, feasible_start
+
+    x = np.array([0.0, 0.2, 1.0, 0.6])            # mean 0.45
+    nlp = LinearNLP(0.5)
+    lifted, t = feasible_start(nlp, x, 10.0)
+    t_star = 0.05 / 0.55
+    assert nlp.evaluations == 2 and t_star <= t <= t_star * (1 + RESOLUTION)
+    # the bound, on the convex g = need^2 / m^2 - 1 at feasible t beyond its root
+    conv = ConvexNLP(0.5)
+    d = 1.0 - x
+    for t in np.linspace(t_star * 1.001, 3 * t_star, 25):
+        g, dg = conv.constraints(x + t * d)
+        g, slope = g / 10.0, (dg @ d) / 10.0
+        log_g, d_log = np.log1p(g), slope / (1.0 + g)
+        assert log_g[0] / d_log[0] >= t - t_star - 1e-12          # the upper bound
+        assert _near_root(g, slope, t) == (log_g[0] / d_log[0] <= RESOLUTION * t)
+    assert _near_root(np.array([-0.01]), np.array([-1.0]), 1.0)
+    assert not _near_root(np.array([-0.5]), np.array([-1.0]), 1.0)    # 0.35 of t away
+    assert not _near_root(np.array([-0.01]), np.array([0.0]), 1.0)    # no falling row
+    assert not _near_root(np.array([-0.01]), None, 1.0)               # no derivatives

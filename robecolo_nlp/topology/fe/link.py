@@ -48,7 +48,12 @@ class CondensedLink:
         self._build_reduction(tie_a, tie_b)
         self._build_assembly()
         self._symbolic = None
+        # the weights of the matrix factorised last and its factor: another solve of the
+        # same matrix (the result's 3 x 3 compliance at the optimiser's last point) costs
+        # its back-solves only
+        self._factored_weights, self._lu = None, None
         self.stats = {"factorisations": 0, "factor_s": 0.0, "solve_s": 0.0,
+                      "reused_factorisations": 0, "reused_solve_s": 0.0,
                       "sensitivities": 0, "sensitivity_s": 0.0}
 
     # ------------------------------------------------------------------
@@ -116,6 +121,14 @@ class CondensedLink:
     # ------------------------------------------------------------------
     def _solve(self, weights, rhs):
         t0 = time.perf_counter()
+        weights = np.asarray(weights, float)
+        if self._factored_weights is not None and np.array_equal(weights,
+                                                                 self._factored_weights):
+            x = self._back_solve(rhs)
+            self.stats["reused_factorisations"] += 1
+            self.stats["reused_solve_s"] += time.perf_counter() - t0
+            return x
+        self._factored_weights = None   # until the new factor exists
         data = self.P @ weights
         if self.linear_solver == "cholmod":
             if self._symbolic is None:
@@ -131,26 +144,30 @@ class CondensedLink:
             else:   # the same pattern: new values only (11 ms saved at 45 000 DOFs)
                 k = self._k
                 k.V = cvxopt.matrix(data)
-            factor = self._symbolic
-            cvxopt.cholmod.numeric(k, factor)
-            t1 = time.perf_counter()
-            b = cvxopt.matrix(np.asfortranarray(rhs))
-            cvxopt.cholmod.solve(factor, b)
-            x = np.array(b).reshape(rhs.shape)
+            cvxopt.cholmod.numeric(k, self._symbolic)
         else:
             low = sp.csc_matrix((data, (self.k_rows, self.k_cols)),
                                 shape=(self.n_reduced, self.n_reduced))
             full = low + sp.tril(low, -1).T
             import scipy.sparse.linalg as spla
 
-            lu = spla.splu(full.tocsc())
-            t1 = time.perf_counter()
-            x = lu.solve(rhs)
+            self._lu = spla.splu(full.tocsc())
+        self._factored_weights = weights.copy()
+        t1 = time.perf_counter()
+        x = self._back_solve(rhs)
         t2 = time.perf_counter()
         self.stats["factorisations"] += 1
         self.stats["factor_s"] += t1 - t0    # assembly and numeric factorisation
         self.stats["solve_s"] += t2 - t1     # the back-solves (two or three)
         return x
+
+    def _back_solve(self, rhs):
+        """K^-1 rhs with the factor of the matrix factorised last."""
+        if self.linear_solver == "cholmod":
+            b = cvxopt.matrix(np.asfortranarray(rhs))
+            cvxopt.cholmod.solve(self._symbolic, b)
+            return np.array(b).reshape(rhs.shape)
+        return self._lu.solve(rhs)
 
     def force_displacements(self, weights):
         """Reduced displacements (n_reduced, 2) under unit forces x and y at B: one
