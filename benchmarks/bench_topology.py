@@ -19,7 +19,8 @@ from robecolo_nlp.solvers.config import load_solver_config
 from robecolo_nlp.spec import load_spec
 from robecolo_nlp.topology.design import LinkDesignModel
 from robecolo_nlp.topology.robot import Lengths
-from robecolo_nlp.topology.solve import solve_k_values, solve_topology
+from robecolo_nlp.topology.solve import solve_topology
+from robecolo_nlp.topology.sweep import solve_k_sweep
 
 GOAL_COLD_S, GOAL_WARM_S, GOAL_RATIO = 30.0, 10.0, 1.5
 PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, "y_max": 0.486},
@@ -77,15 +78,25 @@ def main():
         except SolveError as exc:
             print(f"| {name} | cold k = 3 | failed: {exc} |", flush=True)
         try:
-            _, sweep = solve_k_values(spec, PAPER, ks, cfg, log=lambda *a: None, model=model)
+            units = {}
+
+            def solve_and_time(*args, **kwargs):
+                """The sweep's solve, and the unit timed right after it on its design, as
+                for the cold solve (until session 8 all four after the sweep, where they
+                read 57-64 ms within seconds of each other)."""
+                res = solve_topology(*args, **kwargs)
+                units[id(res)] = factor_solve_time(model, res.rho_physical)
+                return res
+
+            sweep = solve_k_sweep(spec, PAPER, ks, cfg, model, log=lambda *a: None,
+                                  solve=solve_and_time)
             for res in sweep:
                 how = res.extra.get("sweep", {})
                 label = f"k = {res.k:g}" + (
                     f" (monotone re-solve from {how.get('warm_from')})"
                     if how.get("pass") == "monotone" else
                     " (cold)" if res is sweep[0] else " (warm)")
-                print(row(name, label, res, factor_solve_time(model, res.rho_physical)),
-                      flush=True)
+                print(row(name, label, res, units[id(res)]), flush=True)
         except SolveError as exc:
             print(f"| {name} | sweep {ks} | failed: {exc} |", flush=True)
     print(f"goals: cold k = 3 <= {GOAL_COLD_S:.0f} s, warm k <= {GOAL_WARM_S:.0f} s, per "
