@@ -4,7 +4,11 @@ Per solver file: the cold k = 3 solve and the warm-started sweep k = 2..5, each
 with wall time, iterations, time per iteration and its ratio to one
 factorisation + solve of the same link matrix measured in this run (goals,
 issue 12: cold k = 3 <= 30 s with IPOPT, each warm k <= 10 s, ratio <= 1.5),
-and whether the design and its part are verified.  ``BENCH_SOLVERS`` selects
+and whether the design and its part are verified.  Two units: the mean of the
+solve's own factorisations + back-solves (its link matrices, timed while it ran:
+the ratio the goal is read on, stable to +-0.01 over three runs), and the
+median of 18 back-to-back ones around the solve (``timed_solve``; this machine's
+speed moves by up to ~15 % within a minute, so that ratio scatters by as much).  ``BENCH_SOLVERS`` selects
 solver files (default: ipopt.toml,mma.toml); ``BENCH_K`` the sweep.  After the
 table: where the time of each cold k = 3 went (``solver.profile``, measured with timers).
 """
@@ -13,6 +17,8 @@ from __future__ import annotations
 import os
 import statistics
 import time
+
+import numpy as np
 
 from robecolo_nlp.errors import SolveError
 from robecolo_nlp.solvers.config import load_solver_config
@@ -27,11 +33,9 @@ PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, 
                 "paper")
 
 
-def factor_solve_time(model, density, p=3.0, repeats=9):
-    """Median wall time of one factorisation + the two back-solves of the optimiser
-    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms; and 9
-    repeats, not 5: a busy second of the machine once made the median of 5 82.6 ms against
-    ~52 ms)."""
+def factor_solve_samples(model, density, p=3.0, repeats=9):
+    """Wall times of ``repeats`` factorisations + the two back-solves of the optimiser
+    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms)."""
     w = model.simp_weights(density, p)
     times = []
     for r in range(repeats):
@@ -40,7 +44,26 @@ def factor_solve_time(model, density, p=3.0, repeats=9):
         # last: the result's 3 x 3 compliance at the last point)
         model.fe.force_displacements(w * (1 + 1e-9 * (r + 1)))
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return times
+
+
+def factor_solve_time(model, density, p=3.0, repeats=9):
+    """The median of ``factor_solve_samples`` (9, not 5: a busy second of the machine once
+    made the median of 5 82.6 ms against ~52 ms)."""
+    return statistics.median(factor_solve_samples(model, density, p, repeats))
+
+
+def timed_solve(link, density_before, solve, *args, **kwargs):
+    """(result, unit): ``solve(*args, **kwargs)`` and one factorisation of the design
+    model ``link``'s matrix + solve timed as the
+    median of 9 runs right before it (on ``density_before``) and 9 right after (on its final
+    design).  This machine's speed moves by up to ~15 % within a minute (the same numeric
+    factorisation: 40 ms, then 52-55 ms minutes later; the unit after a 6 s warm solve
+    read 53.8 ms against the solve's own mean of 60 ms): the 18 runs span the solve.  The
+    design matters little (52.5-53.0 ms for solid, void, gray and random fields, session 7)."""
+    before = factor_solve_samples(link, density_before)
+    res = solve(*args, **kwargs)
+    return res, statistics.median(before + factor_solve_samples(link, res.rho_physical))
 
 
 def row(name, label, res, t_fs):
@@ -49,8 +72,8 @@ def row(name, label, res, t_fs):
     ok = res.verification["satisfied"] and res.extra["part"]["satisfied"]
     in_loop = res.solver["profile"].get("per_iteration_over_factorisation")
     return (f"| {name} | {label} | {res.solver['wall_s']:.1f} s | {its} | {per_it:.3f} s | "
-            f"{per_it / t_fs:.2f} x | "
-            f"{'-' if in_loop is None else f'{in_loop:.2f} x'} | {res.zz1R_kgm2:.5f} | "
+            f"{'-' if in_loop is None else f'{in_loop:.2f} x'} | {per_it / t_fs:.2f} x | "
+            f"{res.zz1R_kgm2:.5f} | "
             f"{res.extra['grayness_pct']:.2f} % | {'yes' if ok else 'no'} |")
 
 
@@ -59,33 +82,34 @@ def main():
     solvers = os.environ.get("BENCH_SOLVERS", "ipopt.toml,mma.toml").split(",")
     ks = [float(k) for k in os.environ.get("BENCH_K", "2,3,4,5").split(",")]
     model = LinkDesignModel(spec, PAPER.l1)
+    uniform = np.full(model.n, spec.topology.initial_density)   # a cold solve's start
     print(f"topology mesh: {model.n} elements, {model.fe.n_reduced} DOFs, built in "
           f"{model.build_s:.2f} s, linear solver {model.fe.linear_solver}")
-    # two units: one factorisation + solve timed after the solve (the median of 9, back to
-    # back), and the mean of the solve's own factorisations + solves (in the loop: the
-    # caches hold IPOPT's and the callbacks' data between them)
-    print("| solver file | solve | wall | iterations | per iteration | / factorisation+solve | "
-          "/ in-loop factorisation+solve | zz1R [kg m^2] | M_nd | verified (design and part) |")
+    # the two units of the module doc: the solve's own factorisations + solves, and the
+    # back-to-back ones around it
+    print("| solver file | solve | wall | iterations | per iteration | / its own factorisation+"
+          "solve | / back-to-back factorisation+solve | zz1R [kg m^2] | M_nd | "
+          "verified (design and part) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     profiles = []
     for name in solvers:
         cfg = load_solver_config(name)
         try:
-            cold = solve_topology(spec, PAPER, 3.0, cfg, model=model, log=lambda *a: None)
-            t_fs = factor_solve_time(model, cold.rho_physical)
+            cold, t_fs = timed_solve(model, uniform, solve_topology, spec, PAPER, 3.0, cfg,
+                                     model=model, log=lambda *a: None)
             print(row(name, "cold k = 3", cold, t_fs), flush=True)
             profiles.append((name, cold.solver["profile"], t_fs))
         except SolveError as exc:
             print(f"| {name} | cold k = 3 | failed: {exc} |", flush=True)
         try:
-            units = {}
+            units, last = {}, [uniform]
 
             def solve_and_time(*args, **kwargs):
-                """The sweep's solve, and the unit timed right after it on its design, as
-                for the cold solve (until session 8 all four after the sweep, where they
-                read 57-64 ms within seconds of each other)."""
-                res = solve_topology(*args, **kwargs)
-                units[id(res)] = factor_solve_time(model, res.rho_physical)
+                """The sweep's solve with its unit timed around it (``timed_solve``; until
+                session 8 all four after the sweep, where they read 57-64 ms within seconds
+                of each other)."""
+                res, units_res = timed_solve(model, last[0], solve_topology, *args, **kwargs)
+                units[id(res)], last[0] = units_res, res.rho_physical
                 return res
 
             sweep = solve_k_sweep(spec, PAPER, ks, cfg, model, log=lambda *a: None,
@@ -125,7 +149,7 @@ def print_profile(name, prof, t_fs):
     """Where the cold k = 3 time went, and the two per-iteration ratios."""
     its = max(prof["iterations"], 1)
     print(f"\nprofile of the cold k = 3 with {name} ({its} iterations; one factorisation + "
-          f"solve {t_fs * 1e3:.1f} ms measured after the solve):")
+          f"solve {t_fs * 1e3:.1f} ms timed around the solve):")
     print("| part | seconds | count | ms per iteration |")
     print("|---|---|---|---|")
     for label, key, count in PROFILE_ROWS:
@@ -134,12 +158,14 @@ def print_profile(name, prof, t_fs):
         n = prof.get(count, "") if count else ""
         print(f"| {label} | {prof[key]:.2f} | {n} | {prof[key] / its * 1e3:.1f} |")
     own = prof.get("per_iteration_over_factorisation")
-    print(f"per iteration: whole solve {prof['wall_s'] / its / t_fs:.2f} x, inside the solver "
-          f"calls {prof['solver_calls_wall_s'] / its / t_fs:.2f} x one factorisation + solve"
+    mean = prof.get("one_factorisation_and_solve_s")
+    print("per iteration: "
           + ("" if own is None else
-             f"; whole solve {own:.2f} x the mean of its own "
-             f"({prof['one_factorisation_and_solve_s'] * 1e3:.1f} ms)"))
-
+             f"whole solve {own:.2f} x, inside the solver calls "
+             f"{prof['solver_calls_wall_s'] / its / mean:.2f} x the mean of its own "
+             f"factorisations + solves ({mean * 1e3:.1f} ms); ")
+          + f"whole solve {prof['wall_s'] / its / t_fs:.2f} x, inside the solver calls "
+          f"{prof['solver_calls_wall_s'] / its / t_fs:.2f} x the back-to-back one")
 
 if __name__ == "__main__":
     main()
