@@ -97,10 +97,15 @@ class CondensedLink:
         ke_vals = self.ke[a_idx, b_idx]                       # (64,)
         gi = edofs[:, a_idx]                                  # (n_el, 64) full rows
         gj = edofs[:, b_idx]
-        ci, wi = self.t_cols[gi], self.t_coef[gi]             # (n_el, 64, 3)
-        cj, wj = self.t_cols[gj], self.t_coef[gj]
-        r = np.broadcast_to(ci[:, :, :, None], ci.shape + (3,))
-        c = np.broadcast_to(cj[:, :, None, :], cj.shape[:2] + (3, 3))
+        # only the (column, coefficient) slots some DOF uses (2 of 3: a rim DOF of B moves
+        # with B's translation and rotation): the unused one would only be masked out below
+        used = np.nonzero((self.t_cols >= 0).any(axis=0))[0]
+        slots = int(used.max()) + 1 if used.size else 1
+        t_cols, t_coef = self.t_cols[:, :slots], self.t_coef[:, :slots]
+        ci, wi = t_cols[gi], t_coef[gi]                       # (n_el, 64, slots)
+        cj, wj = t_cols[gj], t_coef[gj]
+        r = np.broadcast_to(ci[:, :, :, None], ci.shape + (slots,))
+        c = np.broadcast_to(cj[:, :, None, :], cj.shape[:2] + (slots, slots))
         v = wi[:, :, :, None] * wj[:, :, None, :] * ke_vals[None, :, None, None]
         e = np.broadcast_to(np.arange(n_el)[:, None, None, None], v.shape)
         keep = (r >= 0) & (c >= 0) & (r >= c) & (v != 0)
