@@ -76,7 +76,41 @@ def export_outline(polylines, stem):
 
 
 def rasterise(polylines_mm, mesh):
-    """0/1 field on ``mesh``: element centres inside the outline (even-odd over the curves)."""
+    """0/1 field on ``mesh``: element centres inside the outline (even-odd over the curves,
+    each closed), by scanlines through the grid's rows of centres: a segment crosses the
+    rows whose y lies in [y_low, y_high) of its ends, and a centre is inside where an odd
+    number of crossings of its row lie to its right.  The same field as matplotlib's
+    ``Path.contains_points`` (``rasterise_by_paths``, the tests' reference) in ~1/100 of its
+    time (measured on the paper's 0.5 mm part mesh, 88 748 elements: 3-4 ms against 0.3-0.4 s)."""
+    row_y = (mesh.y0 + mesh.h * (np.arange(mesh.ny) + 0.5)) * 1e3
+    rows, xs = [], []
+    for line in polylines_mm:
+        a = np.asarray(line, float)
+        b = np.roll(a, -1, axis=0)                      # the closing segment included
+        first = np.searchsorted(row_y, np.minimum(a[:, 1], b[:, 1]), side="left")
+        stop = np.searchsorted(row_y, np.maximum(a[:, 1], b[:, 1]), side="left")
+        count = stop - first                            # 0 for a horizontal segment
+        seg = np.repeat(np.arange(a.shape[0]), count)
+        row = first[seg] + np.arange(seg.size) - np.repeat(np.cumsum(count) - count, count)
+        y = row_y[row]
+        rows.append(row)
+        xs.append(a[seg, 0] + (y - a[seg, 1]) * (b[seg, 0] - a[seg, 0]) / (b[seg, 1] - a[seg, 1]))
+    iy, ix = mesh.grid_index
+    centre_x = (mesh.x0 + mesh.h * (ix + 0.5)) * 1e3
+    rows, xs = np.concatenate(rows or [[]]).astype(int), np.concatenate(xs or [[]])
+    # one sorted key (row, x) for all crossings, x offset into (0, width): the crossings of
+    # a centre's row to its right lie between the centre's key and the row's end
+    x_ref = min(xs.min(initial=np.inf), centre_x.min()) - 1.0
+    width = max(xs.max(initial=-np.inf), centre_x.max()) - x_ref + 1.0
+    key = np.sort(rows * width + (xs - x_ref))
+    right = (np.searchsorted(key, (iy + 1) * width, side="left")
+             - np.searchsorted(key, iy * width + (centre_x - x_ref), side="right"))
+    inside = right % 2 == 1
+    return (inside | mesh.passive).astype(float)
+
+
+def rasterise_by_paths(polylines_mm, mesh):
+    """``rasterise`` by matplotlib's point-in-path test (the reference of the tests)."""
     from matplotlib.path import Path
 
     centres_mm = mesh.centres * 1e3

@@ -4,7 +4,7 @@ import pytest
 
 from robecolo_nlp.topology.fe.mesh import LinkDomain
 from robecolo_nlp.topology.part import (analyse_part, dxf_text, export_outline, outlines_mm,
-                                        part_elements, rasterise, svg_text)
+                                        part_elements, rasterise, rasterise_by_paths, svg_text)
 
 
 def test_outline_of_a_solid_link_is_its_stadium_with_two_holes(tmp_path):
@@ -41,6 +41,31 @@ def test_a_cut_out_appears_in_the_outline_and_survives_rasterising():
     fine = dom.mesh(0.0005)
     area = rasterise(lines, fine).sum() * 0.0005 ** 2
     assert area == pytest.approx(field.sum() * 0.001 ** 2, rel=0.02)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_scanline_rasterising_equals_matplotlibs_point_in_path(seed):
+    """Random blobs (many outlines, holes inside holes) on the same mesh and on one twice as
+    fine, and hand-made polygons with vertices on a row of centres and horizontal and
+    repeated-closing segments: element by element the field of Path.contains_points."""
+    from scipy.ndimage import gaussian_filter
+
+    dom = LinkDomain(0.12, width=0.04, hole_diameter=0.02, ring_width=0.003)
+    mesh, fine = dom.mesh(0.002), dom.mesh(0.001)
+    rng = np.random.default_rng(seed)
+    image = gaussian_filter(rng.random((mesh.ny, mesh.nx)), 1.5)
+    field = image[mesh.grid_index]
+    field = (field - field.min()) / (field.max() - field.min())
+    lines = outlines_mm(mesh, field)
+    assert len(lines) > 5
+    for target in (mesh, fine):
+        np.testing.assert_array_equal(rasterise(lines, target), rasterise_by_paths(lines, target))
+    row_y = (fine.y0 + fine.h * 1.5) * 1e3          # a vertex exactly on the second row
+    polygons = [np.array([[5.0, -12.0], [60.0, row_y], [100.0, -12.0], [100.0, 15.0],
+                          [5.0, 15.0], [5.0, -12.0]]),                  # closed twice
+                np.array([[30.0, 0.0], [70.0, 0.0], [70.0, 8.0], [30.0, 8.0]])]   # a hole
+    np.testing.assert_array_equal(rasterise(polygons, fine), rasterise_by_paths(polygons, fine))
+    assert rasterise([], fine).sum() == fine.passive.sum()
 
 
 def part_elements_from(field, mesh):
