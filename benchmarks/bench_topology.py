@@ -6,10 +6,11 @@ factorisation + solve of the same link matrix measured in this run (goals,
 issue 12: cold k = 3 <= 30 s with IPOPT, each warm k <= 10 s, ratio <= 1.5),
 and whether the design and its part are verified.  Two units: the mean of the
 solve's own factorisations + back-solves (its link matrices, timed while it ran:
-the ratio the goal is read on, stable to +-0.01 over three runs), and the
+the ratio the goal is read on, stable to +-0.01 over four runs), and the
 median of 18 back-to-back ones around the solve (``timed_solve``; this machine's
-speed moves by up to ~15 % within a minute, so that ratio scatters by as much).  ``BENCH_SOLVERS`` selects
-solver files (default: ipopt.toml,mma.toml); ``BENCH_K`` the sweep.  After the
+speed moves by up to ~15 % within a minute, so that ratio scatters by as much).
+``BENCH_SOLVERS`` selects solver files (default: ipopt.toml,mma.toml); ``BENCH_K``
+the sweep.  After the
 table: where the time of each cold k = 3 went (``solver.profile``, measured with timers).
 """
 from __future__ import annotations
@@ -53,17 +54,18 @@ def factor_solve_time(model, density, p=3.0, repeats=9):
     return statistics.median(factor_solve_samples(model, density, p, repeats))
 
 
-def timed_solve(link, density_before, solve, *args, **kwargs):
-    """(result, unit): ``solve(*args, **kwargs)`` and one factorisation of the design
-    model ``link``'s matrix + solve timed as the
-    median of 9 runs right before it (on ``density_before``) and 9 right after (on its final
-    design).  This machine's speed moves by up to ~15 % within a minute (the same numeric
-    factorisation: 40 ms, then 52-55 ms minutes later; the unit after a 6 s warm solve
-    read 53.8 ms against the solve's own mean of 60 ms): the 18 runs span the solve.  The
+def timed_solve(design_model, density_before, solve, *args, **kwargs):
+    """(result, unit): ``solve(*args, **kwargs)`` and one factorisation + solve of
+    ``design_model``'s link matrix timed as the median of 9 runs right before it (on
+    ``density_before``) and 9 right after (on its final design).  This machine's speed
+    moves by up to ~15 % within a minute (the same numeric factorisation: 40 ms, then
+    52-55 ms minutes later; the unit after a 6 s warm solve read 53.8 ms against the
+    solve's own mean of 60 ms): the 18 runs span the solve.  The
     design matters little (52.5-53.0 ms for solid, void, gray and random fields, session 7)."""
-    before = factor_solve_samples(link, density_before)
+    before = factor_solve_samples(design_model, density_before)
     res = solve(*args, **kwargs)
-    return res, statistics.median(before + factor_solve_samples(link, res.rho_physical))
+    return res, statistics.median(before + factor_solve_samples(design_model,
+                                                                  res.rho_physical))
 
 
 def row(name, label, res, t_fs):
@@ -102,14 +104,15 @@ def main():
         except SolveError as exc:
             print(f"| {name} | cold k = 3 | failed: {exc} |", flush=True)
         try:
-            units, last = {}, [uniform]
+            last = [uniform]
 
             def solve_and_time(*args, **kwargs):
                 """The sweep's solve with its unit timed around it (``timed_solve``; until
                 session 8 all four after the sweep, where they read 57-64 ms within seconds
-                of each other)."""
-                res, units_res = timed_solve(model, last[0], solve_topology, *args, **kwargs)
-                units[id(res)], last[0] = units_res, res.rho_physical
+                of each other), kept with the result."""
+                res, res.extra["bench_unit_s"] = timed_solve(model, last[0], solve_topology,
+                                                             *args, **kwargs)
+                last[0] = res.rho_physical
                 return res
 
             sweep = solve_k_sweep(spec, PAPER, ks, cfg, model, log=lambda *a: None,
@@ -120,7 +123,7 @@ def main():
                     f" (monotone re-solve from {how.get('warm_from')})"
                     if how.get("pass") == "monotone" else
                     " (cold)" if res is sweep[0] else " (warm)")
-                print(row(name, label, res, units[id(res)]), flush=True)
+                print(row(name, label, res, res.extra["bench_unit_s"]), flush=True)
         except SolveError as exc:
             print(f"| {name} | sweep {ks} | failed: {exc} |", flush=True)
     print(f"goals: cold k = 3 <= {GOAL_COLD_S:.0f} s, warm k <= {GOAL_WARM_S:.0f} s, per "
@@ -133,6 +136,8 @@ def main():
 PROFILE_ROWS = (
     ("FE factorisation (assembly + CHOLMOD numeric)", "fe_factorisation_s", "fe_factorisations"),
     ("FE back-solves", "fe_back_solves_s", "fe_factorisations"),
+    ("FE back-solves of a kept factor (the result's 3 x 3 compliance)", "fe_factor_reuse_s",
+     "fe_factor_reuses"),
     ("sensitivities", "sensitivities_s", "sensitivities"),
     ("constraint functions (robot model, moments)", "constraint_functions_s", None),
     ("objective", "objective_s", None),
@@ -166,6 +171,7 @@ def print_profile(name, prof, t_fs):
              f"factorisations + solves ({mean * 1e3:.1f} ms); ")
           + f"whole solve {prof['wall_s'] / its / t_fs:.2f} x, inside the solver calls "
           f"{prof['solver_calls_wall_s'] / its / t_fs:.2f} x the back-to-back one")
+
 
 if __name__ == "__main__":
     main()

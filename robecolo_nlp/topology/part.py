@@ -81,7 +81,12 @@ def rasterise(polylines_mm, mesh):
     rows whose y lies in [y_low, y_high) of its ends, and a centre is inside where an odd
     number of crossings of its row lie to its right.  The same field as matplotlib's
     ``Path.contains_points`` (``rasterise_by_paths``, the tests' reference) in ~1/100 of its
-    time (measured on the paper's 0.5 mm part mesh, 88 748 elements: 3-4 ms against 0.3-0.4 s)."""
+    time (measured on the paper's 0.5 mm part mesh, 88 748 elements: 3-4 ms against 0.3-0.4 s),
+    except for a centre on the outline itself, which the two rules may count differently
+    (here: the half-open [left, right) x [bottom, top)).  The part's outlines meet a centre of
+    the finer mesh only by coincidence: their vertices lie on the coarse mesh's rows and
+    columns of centres, between two centres (unless a value is exactly the level), and the
+    finer mesh's centres lie off those lines."""
     row_y = (mesh.y0 + mesh.h * (np.arange(mesh.ny) + 0.5)) * 1e3
     rows, xs = [], []
     for line in polylines_mm:
@@ -95,11 +100,12 @@ def rasterise(polylines_mm, mesh):
         y = row_y[row]
         rows.append(row)
         xs.append(a[seg, 0] + (y - a[seg, 1]) * (b[seg, 0] - a[seg, 0]) / (b[seg, 1] - a[seg, 1]))
-    iy, ix = mesh.grid_index
-    centre_x = (mesh.x0 + mesh.h * (ix + 0.5)) * 1e3
+    iy = mesh.grid_index[0]
+    centre_x = mesh.centres[:, 0] * 1e3
     rows, xs = np.concatenate(rows or [[]]).astype(int), np.concatenate(xs or [[]])
     # one sorted key (row, x) for all crossings, x offset into (0, width): the crossings of
-    # a centre's row to its right lie between the centre's key and the row's end
+    # a centre's row to its right lie between the centre's key and the row's end (the key
+    # resolves x to ~1e-11 mm at a few hundred rows: only a centre on the outline is that close)
     x_ref = min(xs.min(initial=np.inf), centre_x.min()) - 1.0
     width = max(xs.max(initial=-np.inf), centre_x.max()) - x_ref + 1.0
     key = np.sort(rows * width + (xs - x_ref))

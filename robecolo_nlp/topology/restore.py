@@ -94,6 +94,13 @@ def _log_violation(g):
     return np.log1p(np.maximum(g, -1.0 + 1e-12))
 
 
+def _tangent_step(g, slope):
+    """Per row, the step along t to where the tangent of its log(1 + g) reaches 0:
+    -L / L' with L = log(1 + g), L' = slope / (1 + g) (forward for a violated falling row,
+    backward for a satisfied one)."""
+    return -(1.0 + g) * _log_violation(g) / slope
+
+
 def _newton_step(g, slope):
     """The smallest step that makes every violated row's linearised log(1 + g) <= 0
     (None where a violated row does not decrease along the lift)."""
@@ -102,25 +109,26 @@ def _newton_step(g, slope):
     violated = g > 0.0
     if np.any(slope[violated] >= 0.0):
         return None
-    gv, sv = g[violated], slope[violated]
-    return float(np.max(-(1.0 + gv) * np.log1p(gv) / sv))
+    return float(np.max(_tangent_step(g[violated], slope[violated])))
 
 
 def _near_root(g, slope, t):
-    """Whether a feasible t is within RESOLUTION of the smallest feasible one, judged from
-    the derivatives at t alone: the tangent of a row's log(1 + g) at t reaches 0 at
-    t - L / L'; where L is convex along the lift (g falls like an inverse power of the
-    added material) that distance bounds the row's true one from above.  Saves the
-    regula falsi's evaluation after a Newton step that landed just past the root
-    (measured at 1 mm: 1 FE solve at the warm solves' first stage; docs/MODEL.md 10.0.2)."""
+    """Whether a feasible t is taken as within RESOLUTION of the smallest feasible one,
+    judged from the derivatives at t alone: a falling row's tangent of L = log(1 + g) at t
+    reaches 0 at the distance L / L' back (``_tangent_step``); t is kept when the nearest of
+    these is <= RESOLUTION t.  Where L is convex along the lift (g falls like an inverse
+    power of the added material) that distance bounds the row's true one from above; where
+    it is concave (a g linear in t) it is short by the factor (1 - u) / (-u log u),
+    u = 1 + g: 1.03 at g = -0.05, where a Newton step aimed ``OVERSHOOT`` past the root
+    lands, 1.12 at g = -0.2.  Saves the regula falsi's evaluations after a Newton step that
+    landed just past the root (measured at 1 mm: the cold k = 3's 235 FE solves 233, the
+    same design; docs/MODEL.md section 10.0.2)."""
     if slope is None:
         return False
-    log_g = _log_violation(g)
-    d_log = slope / (1.0 + np.maximum(g, -1.0 + 1e-12))
-    falling = d_log < 0.0
+    falling = slope < 0.0
     if not np.any(falling):
         return False
-    return float(np.min(log_g[falling] / d_log[falling])) <= RESOLUTION * t
+    return float(np.min(-_tangent_step(g[falling], slope[falling]))) <= RESOLUTION * t
 
 
 def _refine(at, lo, g_lo, hi, g_hi):

@@ -339,9 +339,8 @@ def _profile(fe, profile, solver_time, wall, iterations, history, lifting):
     out = {
         "fe_factorisation_s": fe["factor_s"], "fe_back_solves_s": fe["solve_s"],
         "fe_factorisations": fe["factorisations"],
-        # solves of a matrix factorised just before (its back-solves only)
-        "fe_reused_factorisations": fe["reused_factorisations"],
-        "fe_reused_back_solves_s": fe["reused_solve_s"],
+        # solves of the matrix factorised just before: its back-solves only
+        "fe_factor_reuses": fe["factor_reuses"], "fe_factor_reuse_s": fe["factor_reuse_s"],
         "sensitivities_s": fe["sensitivity_s"], "sensitivities": fe["sensitivities"],
         "constraint_functions_s": profile.seconds["constraint_functions"],
         "objective_s": profile.seconds["objective"],

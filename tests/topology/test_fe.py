@@ -109,7 +109,7 @@ def test_a_solve_of_the_matrix_factorised_last_reuses_its_factor(solver, rng):
     fe = model()
     c2, _ = fe.translational(w)
     comp, _ = fe.analyse(w.copy(), sensitivities=False)
-    assert (fe.stats["factorisations"], fe.stats["reused_factorisations"]) == (1, 1)
+    assert (fe.stats["factorisations"], fe.stats["factor_reuses"]) == (1, 1)
     fresh = model().analyse(w, sensitivities=False)[0]
     np.testing.assert_allclose(comp, fresh, rtol=1e-12)
     np.testing.assert_allclose(c2, [comp[0, 0], comp[0, 1], comp[1, 1]], rtol=1e-9)
@@ -119,6 +119,11 @@ def test_a_solve_of_the_matrix_factorised_last_reuses_its_factor(solver, rng):
     assert fe.stats["factorisations"] == 2
     np.testing.assert_allclose(fe.analyse(w, sensitivities=False)[0], fresh, rtol=1e-12)
     assert fe.stats["factorisations"] == 3
+    # the caller's array changed in place after its factorisation: a new matrix
+    w[7] *= 1.5
+    np.testing.assert_allclose(fe.analyse(w, sensitivities=False)[0],
+                               model().analyse(w, sensitivities=False)[0], rtol=1e-12)
+    assert fe.stats["factorisations"] == 4
 
 
 def test_paper_link_mesh_size():

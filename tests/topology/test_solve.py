@@ -186,7 +186,7 @@ def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
     # stage's start, which the first stage's fe_solves counts too) and the stages'; the final
     # 3 x 3 compliance of the result reuses the last point's factor (its back-solves only)
     assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history)
-    assert res.solver["profile"]["fe_reused_factorisations"] == 1
+    assert res.solver["profile"]["fe_factor_reuses"] == 1
 
 
 def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):

@@ -210,22 +210,35 @@ def test_a_newton_step_that_lands_just_past_the_root_is_kept_without_refinement(
     back to 0.  Where log(1 + g) is convex along the lift, that distance bounds the true
     one from above (so a kept t is within RESOLUTION of the root); a linear g lands within
     it after one step (two evaluations: the start and the step)."""
-    from robecolo_nlp.topology.restore import RESOLUTION, _near_root, feasible_start
+    from robecolo_nlp.topology.restore import (RESOLUTION, _near_root, _tangent_step,
+                                               feasible_start)
 
     x = np.array([0.0, 0.2, 1.0, 0.6])            # mean 0.45
     nlp = LinearNLP(0.5)
     lifted, t = feasible_start(nlp, x, 10.0)
     t_star = 0.05 / 0.55
     assert nlp.evaluations == 2 and t_star <= t <= t_star * (1 + RESOLUTION)
-    # the bound, on the convex g = need^2 / m^2 - 1 at feasible t beyond its root
+    # on the convex g = need^2 / m^2 - 1, at feasible t beyond its root: the tangent's
+    # distance back bounds the true one from above, so a kept t is near the root, and a t
+    # far past it is refused
     conv = ConvexNLP(0.5)
     d = 1.0 - x
-    for t in np.linspace(t_star * 1.001, 3 * t_star, 25):
+
+    def rows_at(t):
         g, dg = conv.constraints(x + t * d)
-        g, slope = g / 10.0, (dg @ d) / 10.0
-        log_g, d_log = np.log1p(g), slope / (1.0 + g)
-        assert log_g[0] / d_log[0] >= t - t_star - 1e-12          # the upper bound
-        assert _near_root(g, slope, t) == (log_g[0] / d_log[0] <= RESOLUTION * t)
+        return g / 10.0, (dg @ d) / 10.0
+
+    for t in np.linspace(t_star * 1.001, 3 * t_star, 25):
+        g, slope = rows_at(t)
+        assert -_tangent_step(g, slope)[0] >= t - t_star - 1e-12
+        if _near_root(g, slope, t):
+            assert t - t_star <= RESOLUTION * t
+    assert _near_root(*rows_at(1.01 * t_star), 1.01 * t_star)
+    assert not _near_root(*rows_at(1.5 * t_star), 1.5 * t_star)
+    # several rows: the nearest root decides
+    far, near = (-0.5, -1.0), (-0.01, -1.0)
+    assert _near_root(np.array([far[0], near[0]]), np.array([far[1], near[1]]), 1.0)
+    assert not _near_root(np.array([far[0], far[0]]), np.array([far[1], -2.0]), 1.0)
     assert _near_root(np.array([-0.01]), np.array([-1.0]), 1.0)
     assert not _near_root(np.array([-0.5]), np.array([-1.0]), 1.0)    # 0.35 of t away
     assert not _near_root(np.array([-0.01]), np.array([0.0]), 1.0)    # no falling row

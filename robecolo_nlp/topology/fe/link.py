@@ -53,12 +53,14 @@ class CondensedLink:
         # its back-solves only
         self._factored_weights, self._lu = None, None
         self.stats = {"factorisations": 0, "factor_s": 0.0, "solve_s": 0.0,
-                      "reused_factorisations": 0, "reused_solve_s": 0.0,
+                      "factor_reuses": 0, "factor_reuse_s": 0.0,
                       "sensitivities": 0, "sensitivity_s": 0.0}
 
     # ------------------------------------------------------------------
     def _build_reduction(self, tie_a, tie_b):
-        """T: full DOFs -> reduced DOFs, as up to 3 (column, coefficient) pairs."""
+        """T: full DOFs -> reduced DOFs, as 2 (column, coefficient) slots per full DOF: a free
+        DOF its own column, a rim DOF of B B's translation and rotation, a rim DOF of A none
+        (column -1)."""
         n_nodes = self.mesh.n_nodes
         role = np.zeros(n_nodes, int)  # 0 free, 1 tied to A, 2 tied to B
         role[tie_a.nodes] = 1
@@ -67,8 +69,8 @@ class CondensedLink:
         n_free = 2 * free_nodes.size
         self.n_reduced = n_free + 3  # + master B (u_x, u_y, theta)
         self.master_b = np.arange(n_free, n_free + 3)
-        cols = np.full((2 * n_nodes, 3), -1, int)
-        coef = np.zeros((2 * n_nodes, 3))
+        cols = np.full((2 * n_nodes, 2), -1, int)
+        coef = np.zeros((2 * n_nodes, 2))
         cols[2 * free_nodes, 0] = np.arange(0, n_free, 2)
         cols[2 * free_nodes + 1, 0] = np.arange(1, n_free, 2)
         coef[2 * free_nodes, 0] = 1.0
@@ -83,7 +85,7 @@ class CondensedLink:
         coef[2 * nb + 1, 0], coef[2 * nb + 1, 1] = 1.0, rel[:, 0]
         # nodes tied to the clamped master A keep cols = -1: zero displacement
         self.t_cols, self.t_coef = cols, coef
-        rows = np.repeat(np.arange(2 * n_nodes), 3)
+        rows = np.repeat(np.arange(2 * n_nodes), 2)
         keep = cols.ravel() >= 0
         self.T = sp.csr_matrix((coef.ravel()[keep], (rows[keep], cols.ravel()[keep])),
                                shape=(2 * n_nodes, self.n_reduced))
@@ -97,15 +99,11 @@ class CondensedLink:
         ke_vals = self.ke[a_idx, b_idx]                       # (64,)
         gi = edofs[:, a_idx]                                  # (n_el, 64) full rows
         gj = edofs[:, b_idx]
-        # only the (column, coefficient) slots some DOF uses (2 of 3: a rim DOF of B moves
-        # with B's translation and rotation): the unused one would only be masked out below
-        used = np.nonzero((self.t_cols >= 0).any(axis=0))[0]
-        slots = int(used.max()) + 1 if used.size else 1
-        t_cols, t_coef = self.t_cols[:, :slots], self.t_coef[:, :slots]
-        ci, wi = t_cols[gi], t_coef[gi]                       # (n_el, 64, slots)
-        cj, wj = t_cols[gj], t_coef[gj]
-        r = np.broadcast_to(ci[:, :, :, None], ci.shape + (slots,))
-        c = np.broadcast_to(cj[:, :, None, :], cj.shape[:2] + (slots, slots))
+        # (until session 8 the tie had a third, never used slot: 2.25 x the work, the same P)
+        ci, wi = self.t_cols[gi], self.t_coef[gi]             # (n_el, 64, 2)
+        cj, wj = self.t_cols[gj], self.t_coef[gj]
+        r = np.broadcast_to(ci[:, :, :, None], ci.shape + (2,))
+        c = np.broadcast_to(cj[:, :, None, :], cj.shape[:2] + (2, 2))
         v = wi[:, :, :, None] * wj[:, :, None, :] * ke_vals[None, :, None, None]
         e = np.broadcast_to(np.arange(n_el)[:, None, None, None], v.shape)
         keep = (r >= 0) & (c >= 0) & (r >= c) & (v != 0)
@@ -130,10 +128,10 @@ class CondensedLink:
         if self._factored_weights is not None and np.array_equal(weights,
                                                                  self._factored_weights):
             x = self._back_solve(rhs)
-            self.stats["reused_factorisations"] += 1
-            self.stats["reused_solve_s"] += time.perf_counter() - t0
+            self.stats["factor_reuses"] += 1
+            self.stats["factor_reuse_s"] += time.perf_counter() - t0
             return x
-        self._factored_weights = None   # until the new factor exists
+        self._factored_weights, self._lu = None, None   # until the new factor exists
         data = self.P @ weights
         if self.linear_solver == "cholmod":
             if self._symbolic is None:
@@ -177,7 +175,7 @@ class CondensedLink:
     def force_displacements(self, weights):
         """Reduced displacements (n_reduced, 2) under unit forces x and y at B: one
         factorisation and its two back-solves (what an optimiser iteration pays, and the
-        benchmark's unit)."""
+        benchmark's unit), or the back-solves alone for the weights factorised last."""
         rhs = np.zeros((self.n_reduced, 2))
         rhs[self.master_b[:2], [0, 1]] = 1.0
         return self._solve(weights, rhs)
