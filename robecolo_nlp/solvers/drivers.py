@@ -390,6 +390,10 @@ class MMADriver(Driver):
 
     backend = "mma"
 
+    #: the [options.mma] this driver reads itself (the rest are ``mma.MMAOptions``' fields;
+    #: ``config.MMA_OPTIONS`` validates both, and a test keeps the three in step)
+    DRIVER_OPTIONS = ("max_iter", "rel_change", "window", "feas_tol", "kkt_tol")
+
     def iteration_defaults(self, max_iter):
         return {"mma": {"max_iter": int(max_iter)}}
 

@@ -120,3 +120,18 @@ def test_a_failed_solve_is_reported_with_the_solver_status(spec, params):
                       starts=[spec.reference_design], sampling=(5, 2), log=lambda *a: None)
     assert exc.value.status and "start 1:" in str(exc.value)
     assert exc.value.status[0] in str(exc.value)
+
+
+def test_our_mma_options_are_validated_and_read_in_one_set():
+    """``config.MMA_OPTIONS`` (what a solver file may set, with ranges) names exactly what the
+    driver reads: ``MMADriver.DRIVER_OPTIONS`` and the method's ``MMAOptions`` fields; an
+    option added to one and not the others would be refused or silently ignored."""
+    from dataclasses import fields
+
+    from robecolo_nlp.solvers import mma
+    from robecolo_nlp.solvers.config import MMA_OPTIONS
+    from robecolo_nlp.solvers.drivers import MMADriver
+
+    method = {f.name for f in fields(mma.MMAOptions)}
+    assert not method & set(MMADriver.DRIVER_OPTIONS)
+    assert set(MMA_OPTIONS) == method | set(MMADriver.DRIVER_OPTIONS)
