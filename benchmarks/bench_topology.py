@@ -6,7 +6,7 @@ factorisation + solve of the same link matrix measured in this run (goals,
 issue 12: cold k = 3 <= 30 s with IPOPT, each warm k <= 10 s, ratio <= 1.5),
 and whether the design and its part are verified.  Two units: the mean of the
 solve's own factorisations + back-solves (its link matrices, timed while it ran:
-the ratio the goal is read on, stable to +-0.01 over four runs), and the
+the ratio the goal is read on, stable to +-0.01 over five runs), and the
 median of 18 back-to-back ones around the solve (``timed_solve``; this machine's
 speed moves by up to ~15 % within a minute, so that ratio scatters by as much).
 ``BENCH_SOLVERS`` selects solver files (default: ipopt.toml,mma.toml); ``BENCH_K``
