@@ -93,12 +93,14 @@ def main():
           "solve | / back-to-back factorisation+solve | zz1R [kg m^2] | M_nd | "
           "verified (design and part) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    profiles = []
+    profiles, verdicts = [], []
     for name in solvers:
         cfg = load_solver_config(name)
+        cold, sweep = None, []
         try:
             cold, t_fs = timed_solve(model, uniform, solve_topology, spec, PAPER, 3.0, cfg,
                                      model=model, log=lambda *a: None)
+            cold.extra["bench_unit_s"] = t_fs
             print(row(name, "cold k = 3", cold, t_fs), flush=True)
             profiles.append((name, cold.solver["profile"], t_fs))
         except SolveError as exc:
@@ -126,10 +128,39 @@ def main():
                 print(row(name, label, res, res.extra["bench_unit_s"]), flush=True)
         except SolveError as exc:
             print(f"| {name} | sweep {ks} | failed: {exc} |", flush=True)
+        verdicts.append(verdict(name, cold, sweep))
     print(f"goals: cold k = 3 <= {GOAL_COLD_S:.0f} s, warm k <= {GOAL_WARM_S:.0f} s, per "
-          f"iteration <= {GOAL_RATIO} x one factorisation + solve")
+          f"iteration <= {GOAL_RATIO} x one factorisation + solve (the solve's own)")
+    for line in verdicts:
+        print(line)
     for name, prof, t_fs in profiles:
         print_profile(name, prof, t_fs)
+
+
+def verdict(name, cold, sweep):
+    """One line: the solver file's results against the goals (a failed or unverified solve
+    misses them)."""
+    solves = ([cold] if cold is not None else []) + list(sweep)
+    if cold is None or not sweep:
+        return f"{name}: a solve failed: goals not met"
+    warm = [r for r in sweep if r.extra.get("sweep", {}).get("warm_from")]
+    own = max(r.solver["profile"]["per_iteration_over_factorisation"] for r in solves)
+    back = max(r.solver["wall_s"] / max(r.solver["iterations"], 1) / r.extra["bench_unit_s"]
+               for r in solves)
+    verified = all(r.verification["satisfied"] and r.extra["part"]["satisfied"]
+                   for r in solves)
+    cold_ok = cold.solver["converged"] and cold.solver["wall_s"] <= GOAL_COLD_S
+    warm_s = max((r.solver["wall_s"] for r in warm), default=0.0)
+
+    def met(ok):
+        return "met" if ok else "NOT met"
+
+    return (f"{name}: cold k = 3 {cold.solver['wall_s']:.1f} s, "
+            f"{'converged' if cold.solver['converged'] else 'not converged'} "
+            f"({met(cold_ok)}); warm k at most {warm_s:.1f} s ({met(warm_s <= GOAL_WARM_S)}); "
+            f"per iteration at most {own:.2f} x the solve's own unit "
+            f"({met(own <= GOAL_RATIO)}; back-to-back at most {back:.2f} x); "
+            f"designs and parts verified: {'yes' if verified else 'NO'}")
 
 
 #: (label, seconds key, count key) of the cold solve's profile, in the order of the table
