@@ -36,7 +36,9 @@ PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, 
 
 def factor_solve_samples(model, density, p=3.0, repeats=9):
     """Wall times of ``repeats`` factorisations + the two back-solves of the optimiser
-    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms)."""
+    (assembly included, the sensitivities not: until session 7 they were, 1.9 ms; taken as
+    a median of 9 or more: a busy second of the machine once made the median of 5 82.6 ms
+    against ~52 ms)."""
     w = model.simp_weights(density, p)
     times = []
     for r in range(repeats):
@@ -46,12 +48,6 @@ def factor_solve_samples(model, density, p=3.0, repeats=9):
         model.fe.force_displacements(w * (1 + 1e-9 * (r + 1)))
         times.append(time.perf_counter() - t0)
     return times
-
-
-def factor_solve_time(model, density, p=3.0, repeats=9):
-    """The median of ``factor_solve_samples`` (9, not 5: a busy second of the machine once
-    made the median of 5 82.6 ms against ~52 ms)."""
-    return statistics.median(factor_solve_samples(model, density, p, repeats))
 
 
 def timed_solve(design_model, density_before, solve, *args, **kwargs):

@@ -267,14 +267,15 @@ class CasadiDriver(Driver):
         if stop is not None and stop.stopped:
             status, success = "Stagnation_Stop", True
         diverged = stop is not None and stop.diverged
+        # an iteration limit (or another stop) on an infeasible iterate after feasible
+        # ones: full steps (no line search) need not end feasible
+        ended_infeasible = not diverged and stop is not None and not success and \
+            stop.best is not None and stop.last_feasible is False
         if diverged:
             status, success = "Diverged", False
-        elif stop is not None and not success and stop.best is not None and \
-                stop.last_feasible is False:
-            # an iteration limit (or another stop) on an infeasible iterate after feasible
-            # ones: full steps (no line search) need not end feasible
+        elif ended_infeasible:
             status = f"{status} (best feasible iterate)"
-        if diverged or status.endswith("(best feasible iterate)"):
+        if diverged or ended_infeasible:
             # the best feasible iterate instead of the last; the multipliers belong to no
             # point returned: none
             res = dict(res, x=ca.DM(stop.best[1]), lam_x=None, lam_g=None)

@@ -279,17 +279,25 @@ class LinkDesignModel:
         The last one is kept: the constraints and the objective of one point need the
         same filtered field, which then costs one filter product, not two.
         """
-        key = (np.asarray(x, float).tobytes(), float(beta), self.design_cells.c)
-        if self.__dict__.get("_designs_key") == key:
-            return self._designs
-        ls = self.length_scale
-        rt = self.filter.forward(self.embed(x))
-        eroded, d_e = project(rt, ls.eta_eroded, beta)
-        blueprint, d_b = project(rt, ls.eta_blueprint, beta)
-        dilated, d_d = project(rt, ls.eta_dilated, beta)
-        self._designs = RobustDesigns(rt, eroded, blueprint, dilated, d_e, d_d, d_b)
-        self._designs_key = key
-        return self._designs
+        def compute():
+            ls = self.length_scale
+            rt = self.filter.forward(self.embed(x))
+            eroded, d_e = project(rt, ls.eta_eroded, beta)
+            blueprint, d_b = project(rt, ls.eta_blueprint, beta)
+            dilated, d_d = project(rt, ls.eta_dilated, beta)
+            return RobustDesigns(rt, eroded, blueprint, dilated, d_e, d_d, d_b)
+
+        return self._kept("designs", (x, beta), compute)
+
+    def _kept(self, name, point, compute):
+        """``compute()`` at ``point`` = (x, parameters...), the last point kept per ``name``
+        (on the design cells in use: the same x means other densities on others)."""
+        key = (np.asarray(point[0], float).tobytes(), *map(float, point[1:]),
+               self.design_cells.c)
+        last = self.__dict__.setdefault("_last_points", {}).get(name)
+        if last is None or last[0] != key:
+            last = self._last_points[name] = (key, compute())
+        return last[1]
 
     def simp_weights(self, rho_bar, p):
         return self.rho_min + (1.0 - self.rho_min) * np.clip(rho_bar, 0.0, 1.0) ** p
@@ -305,16 +313,15 @@ class LinkDesignModel:
         if not sensitivities:
             comp, _ = self.fe.analyse(weights, sensitivities=False)
             return np.array([comp[0, 0], comp[0, 1], comp[1, 1]]), None, comp
+
+        def compute():
+            c, dc_dw = self.fe.translational(weights)
+            dw = p * (1.0 - self.rho_min) * np.clip(rho, 1e-12, 1.0) ** (p - 1.0)
+            dc_drt = dc_dw * (dw * d_rho)
+            return c, self.to_design(self.filter.adjoint_active(dc_drt.T)).T, None
+
         # the last point is kept: a solve's first stage starts where its q* was chosen
-        key = (np.asarray(x, float).tobytes(), float(p), float(beta), self.design_cells.c)
-        if self.__dict__.get("_compliance_key") == key:
-            return self._compliance
-        c, dc_dw = self.fe.translational(weights)
-        dw = p * (1.0 - self.rho_min) * np.clip(rho, 1e-12, 1.0) ** (p - 1.0)
-        dc_drt = dc_dw * (dw * d_rho)
-        self._compliance = (c, self.to_design(self.filter.adjoint_active(dc_drt.T)).T, None)
-        self._compliance_key = key
-        return self._compliance
+        return self._kept("compliance", (x, p, beta), compute)
 
     def inertia(self, rho_bar):
         """zz1 (kg m^2) of a physical density field about the motor axis A."""

@@ -125,16 +125,21 @@ class RobotData:
 
         return evaluate
 
+    def u_limit(self, margin):
+        """The limit the constraints hold u_d to: u_max tightened by the relative ``margin``
+        (so that the solver's feasibility tolerance cannot leave u_d above u_max)."""
+        return self.u_max * (1.0 - margin)
+
     def row_function(self, k, margin):
         """CasADi (a (2), u (4), f (2)) -> (g, dg/da (1 x 2)) of one configuration and
         load: g = (u_d^2 - u_lim^2) / u_lim^2, u_d = E|u| + k sigma|u| (Taylor moments),
-        u_lim = u_max (1 - margin); built once per (k, margin), common subexpressions
+        u_lim = ``u_limit(margin)``; built once per (k, margin), common subexpressions
         merged."""
         cache = self.__dict__.setdefault("_row_functions", {})
         key = (float(k), float(margin))
         if key not in cache:
             a, u, f = ca.SX.sym("a", 2), ca.SX.sym("u", 4), ca.SX.sym("f", 2)
-            u_lim = self.u_max * (1.0 - margin)
+            u_lim = self.u_limit(margin)
             mean, std = self.reliability.moments(a, self.b, u, f)
             ud = mean + k * std
             g = ca.cse((ud ** 2 - u_lim ** 2) / u_lim ** 2)

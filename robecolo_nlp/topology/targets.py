@@ -232,7 +232,7 @@ class ProbabilityTarget:
     def constraint(self, robot, grid, critical, margin):
         """c -> (g (1,), dg/dc (1, 3)): g = (q^2 - u_lim^2) / u_lim^2, q the smoothed quantile
         of the worst |u| over q* of the screened sample."""
-        u_lim = robot.u_max * (1.0 - margin)
+        u_lim = robot.u_limit(margin)
         configs = list(critical)
 
         def evaluate(c):

@@ -47,7 +47,7 @@ class CondensedLink:
             raise ValueError("linear_solver 'cholmod' needs the cvxopt package")
         self._build_reduction(tie_a, tie_b)
         self._build_assembly()
-        self._symbolic = None
+        self._factor = None   # CHOLMOD's factor: its symbolic analysis, then each numeric one
         # the weights of the matrix factorised last and its factor: another solve of the
         # same matrix (the result's 3 x 3 compliance at the optimiser's last point) costs
         # its back-solves only
@@ -134,7 +134,7 @@ class CondensedLink:
         self._factored_weights, self._lu = None, None   # until the new factor exists
         data = self.P @ weights
         if self.linear_solver == "cholmod":
-            if self._symbolic is None:
+            if self._factor is None:
                 k = cvxopt.spmatrix(data, self.k_rows, self.k_cols,
                                     (self.n_reduced, self.n_reduced))
                 # built from triplets, cvxopt sorts them: its order must be ours
@@ -142,12 +142,12 @@ class CondensedLink:
                         np.array_equal(np.array(k.J).ravel(), self.k_cols)):
                     raise RuntimeError("cvxopt reordered the stiffness matrix's nonzeros")
                 cvxopt.cholmod.options["supernodal"] = 2
-                self._symbolic = cvxopt.cholmod.symbolic(k, uplo="L")
+                self._factor = cvxopt.cholmod.symbolic(k, uplo="L")
                 self._k = k
             else:   # the same pattern: new values only (11 ms saved at 45 000 DOFs)
                 k = self._k
                 k.V = cvxopt.matrix(data)
-            cvxopt.cholmod.numeric(k, self._symbolic)
+            cvxopt.cholmod.numeric(k, self._factor)
         else:
             low = sp.csc_matrix((data, (self.k_rows, self.k_cols)),
                                 shape=(self.n_reduced, self.n_reduced))
@@ -168,7 +168,7 @@ class CondensedLink:
         """K^-1 rhs with the factor of the matrix factorised last."""
         if self.linear_solver == "cholmod":
             b = cvxopt.matrix(np.asfortranarray(rhs))
-            cvxopt.cholmod.solve(self._symbolic, b)
+            cvxopt.cholmod.solve(self._factor, b)
             return np.array(b).reshape(rhs.shape)
         return self._lu.solve(rhs)
 
