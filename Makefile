@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 OUT    ?= results
 
-.PHONY: venv run quick test bench clean
+.PHONY: venv run quick test bench docs clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,11 @@ test: venv
 
 bench: venv
 	$(PY) benchmarks/run_all.py
+
+# the documentation site -> docs/_build/html (runs the tutorial and the README's example;
+# every warning is an error)
+docs: venv
+	$(PY) -m sphinx -W --keep-going -E -b html docs docs/_build/html
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
