@@ -104,6 +104,29 @@ def _cli_reference() -> str:
     return "\n".join(out)
 
 
+def module_map() -> str:
+    """Every module of the package with the first sentence of its docstring, by layer."""
+    import ast
+
+    package = ROOT / "robecolo_nlp"
+    out = ["# Module map", "",
+           "Every module of the package and what it is, from the first line of its own "
+           "docstring (generated when the documentation is built). Data flows one way: spec "
+           "→ models → problem builders → solver drivers → results → verification and "
+           "application (`tests/test_layout.py`).", ""]
+    folder = None
+    for path in sorted(package.rglob("*.py"), key=lambda p: (p.parent.as_posix(), p.name)):
+        rel = path.relative_to(package.parent)
+        if rel.parent.as_posix() != folder:
+            folder = rel.parent.as_posix()
+            out += ["", f"## `{folder.replace('/', '.')}`", "", "| module | what it is |",
+                    "|---|---|"]
+        doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+        first = " ".join(doc.strip().split("\n\n")[0].split())
+        out.append(f"| `{path.name}` | {first.replace('|', '&#124;')} |")
+    return "\n".join(out) + "\n"
+
+
 # .. spec reference: the fallback ............................................
 
 def _toml_comments(path: Path) -> dict[str, str]:
@@ -270,6 +293,7 @@ def _run_api_example() -> None:
 def _generate(app) -> None:
     GENERATED.mkdir(exist_ok=True)
     _write(GENERATED / "cli.md", _cli_reference())
+    _write(GENERATED / "modules.md", module_map())
     text, origin = _spec_reference()
     _write(GENERATED / "spec_reference.md", text)
     print(f"[robecolo docs] spec reference from {origin}")

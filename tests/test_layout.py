@@ -8,8 +8,9 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "robecolo_nlp"
-LAYER = {"errors": 0, "files": 0, "spec": 0, "threads": 0, "model": 1, "solvers": 2, "lengths": 3,
-         "topology": 3, "checks": 4, "app": 5, "__init__": 6, "__main__": 6}
+LAYER = {"errors": 0, "files": 0, "spec": 0, "threads": 0, "progress": 0, "spec_reference": 0,
+         "model": 1, "solvers": 2, "lengths": 3, "topology": 3, "checks": 4, "app": 5,
+         "__init__": 6, "__main__": 6}
 
 
 def _unit(module_path):
@@ -28,8 +29,11 @@ def _edges():
             if isinstance(node, ast.ImportFrom) and node.level:
                 base = package.split(".")
                 base = base[:len(base) - node.level + 1]
-                target = ".".join(base + ([node.module] if node.module else []))
-                yield module, target
+                if node.module:
+                    yield module, ".".join(base + [node.module])
+                else:   # from . import name: the module "name" of that package
+                    for alias in node.names:
+                        yield module, ".".join(base + [alias.name])
             elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("robecolo_nlp"):
                 yield module, node.module
 
@@ -51,10 +55,12 @@ def test_the_graph_is_not_empty():
     assert ("model", "spec") in units      # models read the spec's names
 
 
-def test_the_readme_module_map_names_every_module():
-    readme = (PACKAGE.parent / "README.md").read_text()
-    tree = readme[readme.index("## Layout"):readme.index("## Benchmarks")]
-    missing = [p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*.py")
-               if p.name != "__init__.py" and p.name != "__main__.py"
-               and f" {p.name} " not in tree and f" {p.name}\n" not in tree]
+def test_every_module_says_what_it_is():
+    """The module map of the documentation (docs/reference/modules.md) is built from each
+    module's docstring: every module has one, and its first paragraph is a sentence."""
+    missing = []
+    for path in PACKAGE.rglob("*.py"):
+        doc = ast.get_docstring(ast.parse(path.read_text()))
+        if path.name != "__main__.py" and (not doc or len(doc.split()) < 3):
+            missing.append(path.relative_to(PACKAGE).as_posix())
     assert not missing, missing

@@ -12,8 +12,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import robecolo_nlp as rn
-from robecolo_nlp.app.cascade import run
 
+rn.show_progress()                         # the stages' progress lines on stdout
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/your_own_robot")
 
 
@@ -37,7 +37,7 @@ spec = replace(
     topology=replace(spec.topology, k_values=(2.0, 3.0, 4.0)),
 )
 
-summary = run(spec, out, quick=True)       # what `run --quick` does, on this spec
+summary = rn.run_cascade(spec, out, quick=True)   # what `run --quick` does, on this spec
 
 print()
 print("| k | zz1R of the part [kg m^2] | link mass [kg] | utilisation in-plane / vertical "

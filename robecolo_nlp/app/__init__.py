@@ -1,0 +1,1 @@
+"""The application layer: the scripting API, the cascade, resumable stages, the command line, plots and runners."""

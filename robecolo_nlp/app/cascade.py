@@ -29,6 +29,7 @@ import numpy as np
 from ..checks.montecarlo import RobotDescription, run_montecarlo, samples_for
 from ..errors import SolveError, SpecError, set_stage
 from ..files import write_json, write_text
+from ..progress import info
 from ..lengths import constraints as cons
 from ..lengths.report import check_design
 from ..lengths.result import LengthsResult
@@ -43,7 +44,8 @@ from ..topology.solve import solve_k_values
 from ..topology.targets import spec_targets, target_of, target_tag, target_text
 from . import validate
 from .inputs import lengths_of
-from .plots import link_shapes, mc_histogram, sag_maps, workspace_map, zz1r_versus_k
+from .plots import (link_shapes, mc_histogram, sag_maps, workspace_map,
+                    zz1_versus_k_per_thickness, zz1r_versus_k)
 from .stages import MANIFEST, StageRunner, content_hash
 
 SUMMARY_FILES = ("summary.md", "summary.json")
@@ -62,6 +64,9 @@ def preflight(spec, out, quick, solver_path, topology_solver_path, samples, spec
     Returns (lengths solver, topology solver, topology spec, Monte Carlo robots).
     """
     validate.check_outputs([], folders=[("--out", out)])
+    if spec.reference_design is None:
+        raise SpecError("reference_design: missing; the link-length solve starts from it "
+                        "(a [reference_design] table: l0, l1, l2 and [reference_design.camera])")
     cfg = load_solver_config(solver_path)
     cfg.check_problem("lengths")
     tcfg = load_solver_config(topology_solver_path or DEFAULT_TOPOLOGY_SOLVER)
@@ -96,7 +101,7 @@ def _cascade_name(name):
     return name.startswith(prefixes)
 
 
-def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
+def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=info,
         topology_solver_path=None, topology_lengths="optimised", samples=None, resume=False,
         spec_path=None, runner=None):
     """The cascade; returns the summary dict.  Raises SpecError before any work on bad
@@ -107,6 +112,9 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
     if topology_lengths not in ("optimised", "paper"):
         raise SpecError(f"--topology-lengths: {topology_lengths!r} is not allowed; choose "
                         f"'optimised' or 'paper'")
+    if topology_lengths == "paper" and spec.reference is None:
+        raise SpecError("--topology-lengths paper: the spec has no [reference] table (the "
+                        "published design to take the lengths from)")
     out = Path(out_dir)
     cfg, tcfg, tspec, n_samples = preflight(spec, out, quick, solver_path,
                                             topology_solver_path, samples, spec_path)
@@ -122,14 +130,14 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
     params = cons.ModelParameters.from_spec(spec)
 
     # [1] ------------------------------------------------------------------
-    log("[1] judge the paper's design (Tables 2-3) on the fine grid")
+    reference = spec.reference   # the published robot's values (None: nothing to compare)
     step = 0.004 if quick else None
     fov = () if quick else (47.0, 55.0, 58.0, 59.0, 60.0, 65.0)
 
     def check_paper():
-        paper_result = check_design(spec, spec.reference_design, step=step, fov_sweep=fov)
+        paper_result = check_design(spec, reference.design, step=step, fov_sweep=fov)
         paper = paper_result.to_dict()
-        d = spec.reference_design
+        d = reference.design
         write_json(out / "check_paper.json", paper)
         workspace_map(paper_result.feasibility_map, params, (d.l0, d.l1, d.l2, d.camera),
                       paper["verification"], out / "workspace_paper.png",
@@ -140,12 +148,17 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
         return LengthsResult.from_file(out / "check_paper.json"), \
             json.loads((out / "check_paper.json").read_text())
 
-    set_stage("stage 1 check_paper (judge the paper's design)")
-    paper_result, paper = stages.run("check_paper", {"spec": spec_hash, "step": step,
-                                                     "fov_sweep": list(fov)},
-                                     check_paper, load_paper)
-    log(f"    fits: {paper['rectangle_fits']}, largest scale {paper['largest_scale']:.4f}, "
-        f"A = {paper['footprint_m2']:.4f} m^2")
+    paper_result = paper = None
+    if reference is not None:
+        log("[1] judge the reference design (the spec's [reference]) on the fine grid")
+        set_stage("stage 1 check_paper (judge the reference design)")
+        paper_result, paper = stages.run("check_paper", {"spec": spec_hash, "step": step,
+                                                         "fov_sweep": list(fov)},
+                                         check_paper, load_paper)
+        log(f"    fits: {paper['rectangle_fits']}, largest scale "
+            f"{paper['largest_scale']:.4f}, A = {paper['footprint_m2']:.4f} m^2")
+    else:
+        log("[1] the spec has no [reference] table: no reference design to judge")
 
     # [2] ------------------------------------------------------------------
     log("[2] link lengths and camera pose: CasADi NLP, IPOPT, fine-grid judge")
@@ -168,8 +181,9 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
     set_stage("stage 2 lengths (the link-length solve)")
     res, lengths = stages.run("lengths", {"spec": spec_hash, "solver": content_hash(cfg),
                                           "quick": quick}, lengths_stage, load_lengths)
-    log(f"    verified A = {lengths['footprint_m2']:.5f} m^2 "
-        f"(paper design under the same model: {paper['footprint_m2']:.4f} m^2)")
+    log(f"    verified A = {lengths['footprint_m2']:.5f} m^2" + (
+        f" (reference design under the same model: {paper['footprint_m2']:.4f} m^2)"
+        if paper is not None else ""))
 
     # [3] ------------------------------------------------------------------
     targets = spec_targets(tspec)
@@ -245,7 +259,7 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
                 max(n_samples, samples_for(robot.p_fail))
             with np.errstate(all="ignore"):   # non-finite deflections are refused below
                 mc = run_montecarlo(robot, n_r, seed=MC_SEED, grid=MC_GRID,
-                                    reliability=rel)
+                                    reliability=rel, reference=spec.reference)
             worst = mc.pop("_worst")
             validate.check_montecarlo_finite(mc, worst, f"topology_{tag}.json")
             mc["design"] = f"topology_{tag}.json"
@@ -291,7 +305,10 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
     summary["unconverged"] = [f"{target_text(r)} ({r.solver['status']})" for r in topo
                               if not r.solver.get("converged", True)]
     summary["wall_s"] = time.perf_counter() - t_all
-    write_text(out / "summary.md", _markdown(paper, lengths, summary, topo_data, mc_data))
+    req = spec.requirements
+    write_text(out / "summary.md", _markdown(paper, lengths, summary, topo_data, mc_data,
+                                             reference, (req.workspace_width_m,
+                                                         req.workspace_height_m), spec.name))
     write_json(out / "summary.json", summary)
     reused = [n for n, s in stages.summary.items() if s["status"] == "reused"]
     log(f"done in {summary['wall_s']:.1f} s; results in {out}/"
@@ -299,7 +316,7 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=print,
     return summary
 
 
-def write_topology(out, spec, lengths, model, topo, log=print):
+def write_topology(out, spec, lengths, model, topo, log=info):
     """Stage 3's files for the solved designs ``topo``; returns their result dicts.
 
     ``topology_k<k>.json`` must be among them (stage 4 and ``--resume`` read
@@ -329,6 +346,10 @@ def write_topology(out, spec, lengths, model, topo, log=print):
                        "part as cut (0.5 level set)": [r.extra["part"]["zz1R_kgm2"]
                                                        for r in topo]},
                       out / "zz1r_vs_k.png")
+        if all(r.extra.get("thickness") for r in topo):
+            zz1_versus_k_per_thickness([r.k for r in topo],
+                                       [r.extra["thickness"] for r in topo],
+                                       out / "zz1_vs_k_per_thickness.png")
     return topo_data
 
 
@@ -369,31 +390,106 @@ def _mm(value):
     return "> 3x request" if value is None else f"{value * 1e3:.0f} mm"
 
 
-def _markdown(paper, lengths, summary, topo=(), mc=()):
-    d, p = lengths["design"], paper["design"]
-    c, pc = d["camera"], p["camera"]
-    rows = [
-        "# RobEcolo cascade — summary",
-        "",
-        "## Link lengths and camera (paper Tables 2-3)",
-        "",
-        "| quantity | paper | paper design, our model | optimised, our model |",
+def _mc_counts(m):
+    """'in-plane / vertical / either' failures of a Monte Carlo report."""
+    if m is None:
+        return "-"
+    req = m.get("requirements") or {}
+    vert = req.get("vertical")
+    return (f"{req['in_plane']['unacceptable'] if req.get('in_plane') else '-'} / "
+            f"{vert['unacceptable'] if vert else '-'} / {m['unacceptable']} of {m['samples']}")
+
+
+def _design_table(topo, mc):
+    """One row per target: what the part is and what sizes it."""
+    checks = {(m.get("k"), (m.get("target") or {}).get("p_fail")): m for m in mc}
+    rows = ["## The parts per target: what sizes them", "",
+            "| target | thickness [mm] | zz1 part [kg m^2] | zz1R part [kg m^2] | "
+            "utilisation in-plane / vertical | binding | Monte Carlo failures in-plane / "
+            "vertical / either | min member / hole | iterations | wall [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for t in topo:
+        pt = t.get("part")
+        if not pt:
+            continue
+        rel = t.get("reliability") or {}
+        key = (t["k"], rel.get("p_fail") if rel.get("target") == "probability" else None)
+        use = pt["utilisation"]
+        vert = "-" if use.get("vertical") is None else f"{use['vertical']:.2f}"
+        chosen = (t.get("thickness") or {}).get("chosen_m", t["link_domain"]["thickness_m"])
+        rows.append(
+            f"| {_target_cell(t)} | {chosen * 1e3:g} | {pt['zz1_kgm2']:.5f} | "
+            f"{pt['zz1R_kgm2']:.5f} | {use['in_plane']:.2f} / {vert} | "
+            f"{', '.join(pt['binding']) or '-'} | {_mc_counts(checks.get(key))} | "
+            f"{_mm(pt['min_member_m'])} / {_mm(pt['min_hole_m'])} | "
+            f"{t['solver']['iterations']} | {t['solver']['wall_s']:.1f} |")
+    rows.append("")
+    tables = [(t, t["thickness"]) for t in topo if t.get("thickness")]
+    if tables:
+        widths = sorted({r["thickness_m"] for _, tab in tables for r in tab["candidates"]})
+        rows += ["zz1 of the part [kg m^2] per candidate thickness (* kept; (x) misses a "
+                 "requirement):", "",
+                 "| target | " + " | ".join(f"{w * 1e3:g} mm" for w in widths) + " |",
+                 "|---|" + "---|" * len(widths)]
+        for t, tab in tables:
+            cells = []
+            for w in widths:
+                r = next((r for r in tab["candidates"] if r["thickness_m"] == w), None)
+                cells.append("-" if r is None or r["zz1_part_kgm2"] is None else
+                             f"{r['zz1_part_kgm2']:.5f}"
+                             + ("*" if w == tab["chosen_m"] else "")
+                             + ("" if r["satisfied"] else " (x)"))
+            rows.append(f"| {_target_cell(t)} | " + " | ".join(cells) + " |")
+        rows.append("")
+    return rows
+
+
+def _length_rows(lengths, paper, reference, workspace):
+    """The link-length table: the optimised design, and where the spec has a [reference],
+    the published values and the reference design under our model beside it."""
+    d, v = lengths["design"], lengths["verification"]
+    c = d["camera"]
+    fits = f"{workspace[0] * 1e3:g} x {workspace[1] * 1e3:g} mm fits (judge)"
+    if paper is None:
+        return [
+            "## Link lengths and camera", "",
+            "| quantity | optimised, our model |", "|---|---|",
+            f"| footprint A [m^2] | {lengths['footprint_m2']:.4f} |",
+            f"| l0, l1, l2 [m] | {d['l0']:.4f}, {d['l1']:.4f}, {d['l2']:.4f} |",
+            f"| camera (xc, yc, zc) [m] | ({c['xc']:.3f}, {c['yc']:.3f}, {c['zc']:.3f}) |",
+            f"| camera ZYZ (phi, theta, psi) [rad] | ({c['phi']:.3f}, {c['theta']:.3f}, "
+            f"{c['psi']:.3f}) |",
+            f"| {fits} | {v['rectangle_fits']} |",
+            f"| largest scale | {v['largest_scale']:.4f} |",
+            f"| limiting constraint | {v['limiting_constraint']} |", ""]
+    p, pc = paper["design"], paper["design"]["camera"]
+    r, rc = reference.design, reference.design.camera
+    return [
+        "## Link lengths and camera (the reference design beside the optimised one)", "",
+        "| quantity | published | reference design, our model | optimised, our model |",
         "|---|---|---|---|",
-        f"| footprint A [m^2] | 0.1372 | {paper['footprint_m2']:.4f} | {lengths['footprint_m2']:.4f} |",
-        f"| l0 [m] | 0.125 | {p['l0']:.4f} | {d['l0']:.4f} |",
-        f"| l1 [m] | 0.280 | {p['l1']:.4f} | {d['l1']:.4f} |",
-        f"| l2 [m] | 0.400 | {p['l2']:.4f} | {d['l2']:.4f} |",
-        f"| camera (xc, yc, zc) [m] | (0, 0.38, 0.9) | ({pc['xc']:.3f}, {pc['yc']:.3f}, {pc['zc']:.3f}) "
-        f"| ({c['xc']:.3f}, {c['yc']:.3f}, {c['zc']:.3f}) |",
-        f"| camera ZYZ (phi, theta, psi) [rad] | (0, pi, 0) | ({pc['phi']:.3f}, {pc['theta']:.3f}, "
-        f"{pc['psi']:.3f}) | ({c['phi']:.3f}, {c['theta']:.3f}, {c['psi']:.3f}) |",
-        f"| 800 x 200 mm fits (2 mm judge) | yes | {paper['rectangle_fits']} "
-        f"| {lengths['verification']['rectangle_fits']} |",
-        f"| largest scale | - | {paper['largest_scale']:.4f} | "
-        f"{lengths['verification']['largest_scale']:.4f} |",
+        f"| footprint A [m^2] | {reference.footprint_m2:g} | {paper['footprint_m2']:.4f} | "
+        f"{lengths['footprint_m2']:.4f} |",
+        f"| l0 [m] | {r.l0:g} | {p['l0']:.4f} | {d['l0']:.4f} |",
+        f"| l1 [m] | {r.l1:g} | {p['l1']:.4f} | {d['l1']:.4f} |",
+        f"| l2 [m] | {r.l2:g} | {p['l2']:.4f} | {d['l2']:.4f} |",
+        f"| camera (xc, yc, zc) [m] | ({rc.xc:g}, {rc.yc:g}, {rc.zc:g}) | ({pc['xc']:.3f}, "
+        f"{pc['yc']:.3f}, {pc['zc']:.3f}) | ({c['xc']:.3f}, {c['yc']:.3f}, {c['zc']:.3f}) |",
+        f"| camera ZYZ (phi, theta, psi) [rad] | ({rc.phi:.3f}, {rc.theta:.3f}, {rc.psi:.3f}) | "
+        f"({pc['phi']:.3f}, {pc['theta']:.3f}, {pc['psi']:.3f}) | ({c['phi']:.3f}, "
+        f"{c['theta']:.3f}, {c['psi']:.3f}) |",
+        f"| {fits} | {reference.workspace_label} | {paper['rectangle_fits']} | "
+        f"{v['rectangle_fits']} |",
+        f"| largest scale | - | {paper['largest_scale']:.4f} | {v['largest_scale']:.4f} |",
         f"| limiting constraint | - | {paper['limiting_constraint']} | "
-        f"{lengths['verification']['limiting_constraint']} |",
-        "",
+        f"{v['limiting_constraint']} |", ""]
+
+
+def _markdown(paper, lengths, summary, topo=(), mc=(), reference=None, workspace=(0.8, 0.2),
+              name="robecolo"):
+    rows = [f"# {name} cascade: summary", ""] + _length_rows(lengths, paper, reference,
+                                                             workspace)
+    rows += [
         f"Solver: {lengths['solver']['backend']}/{lengths['solver']['plugin']} "
         f"({lengths['solver']['status']}), {lengths['solver']['iterations']} iterations.",
         "",
@@ -401,7 +497,7 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
     if topo:
         z2 = topo[0]["zz1R_kgm2"]
         rows += [
-            "## Topology of the proximal links (paper Fig. 7)",
+            "## Topology of the proximal links",
             "",
             f"Lengths: {topo[0]['lengths']['source']}; {topo[0]['n_elements']} Q4 elements.",
             "",
@@ -416,8 +512,7 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
                 f"{max(t['verification']['max_ud_m'].values()) * 1e3:.4f} | "
                 f"{t['verification']['satisfied']} | {t['discreteness']:.3f} | "
                 f"{t['solver']['iterations']} | {t['solver']['wall_s']:.1f} |")
-        rows += ["", "Paper: zz1R about doubles from k = 2 to k = 5.", "",
-                 "The parts (0.5 level set of the blueprint, outline as DXF/SVG in mm), "
+        rows += ["", "The parts (0.5 level set of the blueprint, outline as DXF/SVG in mm), "
                  "re-analysed on the same mesh and on a mesh of half the element size:", "",
                  "| k | M_nd [%] | zz1R part [kg m^2] | max u_d same mesh [mm] | "
                  "max u_d mesh/2 [mm] | min member [mm] | min hole [mm] | "
@@ -436,29 +531,37 @@ def _markdown(paper, lengths, summary, topo=(), mc=()):
                             f"{_vertical_cells(pt)} | {binding_text(pt)} | "
                             f"{', '.join(pt['files'])} |")
         rows.append("")
+    if topo:
+        rows += _design_table(topo, mc)
     if mc:
+        published = reference.montecarlo_failures if reference is not None else {}
+        n_published = reference.montecarlo_samples if reference is not None else None
         rows += [
-            "## Monte Carlo (paper Table 8)",
+            "## Monte Carlo",
             "",
-            "| k | samples | unacceptable | fraction [%] | 95 % CI [%] | paper count | "
-            "paper [%] | Chebyshev 1/k^2 [%] | Taylor mean err [%] | Taylor std err [%] |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| k | samples | unacceptable | fraction [%] | 95 % CI [%] | "
+            + (f"published of {n_published} | published [%] | " if published else "")
+            + "Chebyshev 1/k^2 [%] | Taylor mean err [%] | Taylor std err [%] |",
+            "|---|---|---|---|---|" + ("---|---|" if published else "") + "---|---|---|",
         ]
         for m in mc:
-            if m.get("k") is None:   # a probability design: no Table 8 row, no k bound
+            if m.get("k") is None:   # a probability design: no published row, no k bound
                 tg = m["target"]
                 rows.append(
                     f"| p_fail = {tg['p_fail']:g} | {m['samples']} | {m['unacceptable']} | "
                     f"{100 * m['fraction']:.4f} | [{100 * m['ci95'][0]:.4f}, "
-                    f"{100 * m['ci95'][1]:.4f}] | - | - | - | - | - |")
+                    f"{100 * m['ci95'][1]:.4f}] | " + ("- | - | " if published else "")
+                    + "- | - | - |")
                 continue
-            p8 = m["paper_table8"]
             t = m.get("taylor_vs_mc", {"mean_rel_err": math.nan, "std_rel_err": math.nan})
-            p8_count = "-" if p8["unacceptable"] is None else p8["unacceptable"]
-            p8_pct = "-" if p8["fraction"] is None else f"{100 * p8['fraction']:.2f}"
+            count = published.get(float(m["k"]))
+            cells = ""
+            if published:
+                cells = ("- | - | " if count is None else
+                         f"{count} | {100 * count / n_published:.2f} | ")
             rows.append(
                 f"| {m['k']:g} | {m['samples']} | {m['unacceptable']} | {100 * m['fraction']:.3f} | "
-                f"[{100 * m['ci95'][0]:.3f}, {100 * m['ci95'][1]:.3f}] | {p8_count} | {p8_pct} | "
+                f"[{100 * m['ci95'][0]:.3f}, {100 * m['ci95'][1]:.3f}] | {cells}"
                 f"{100 * m['bounds_implied_by_k']['chebyshev_two_sided']:.1f} | "
                 f"{100 * t['mean_rel_err']:.2f} | {100 * t['std_rel_err']:.1f} |")
         rows.append("")

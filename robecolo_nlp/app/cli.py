@@ -17,6 +17,7 @@ from pathlib import Path
 from ..errors import (Interrupted, SolveError, SpecError, current_stage,
                       install_interrupt_handlers, interrupt_requested, report_interrupt,
                       set_stage, uninstall_interrupt_handlers)
+from ..progress import LOGGER, info, show_progress
 from ..solvers.config import DEFAULT_SOLVER, DEFAULT_TOPOLOGY_SOLVER
 from . import validate
 
@@ -97,6 +98,12 @@ def cmd_check_lengths(args):
         r = out["rectangle"]
         print(f"  rectangle x [{r['x_min']:.3f}, {r['x_max']:.3f}] y [{r['y_min']:.3f}, "
               f"{r['y_max']:.3f}] m; worst error {v['max_error_in_rectangle_m'] * 1e6:.0f} um")
+    noise = v.get("admissible_noise") or {}
+    if noise.get("admissible_noise_px") is not None:
+        print(f"  admissible pixel noise ({noise['feature'].replace('_', ' ')}, case "
+              f"{noise['controller']}): {noise['admissible_noise_px']:.3f} px, where C4 reaches "
+              f"{noise['limit_m'] * 1e6:.0f} um ({noise['noise_px']:g} px gives "
+              f"{noise['max_error_m'] * 1e6:.0f} um)")
     for row in out.get("fov_sensitivity", []):
         print(f"  vertical FOV {row['vertical_fov_deg']:5.1f} deg: scale "
               f"{row['largest_scale']:.4f}, fits {row['rectangle_fits']}")
@@ -227,7 +234,7 @@ def cmd_solve_topology(args):
         model = LinkDesignModel(spec, lengths.l1)   # the monotone pass, the files and plots
         try:
             results = solve_k_independently(runner, spec, lengths, k_values, cfg, model=model,
-                                            log=print)
+                                            log=info)
         finally:
             runner.close()
     _stage("writing the outputs")
@@ -300,13 +307,16 @@ def cmd_montecarlo(args):
         else None
     _stage(f"the Monte Carlo check ({n} robots)")
     with np.errstate(all="ignore"):      # non-finite results are refused just below
-        out = run_montecarlo(robot, n, seed, grid, rel)
+        out = run_montecarlo(robot, n, seed, grid, rel,
+                             reference=_spec(args).reference if args.spec else None)
     worst = out.pop("_worst")
     validate.check_montecarlo_finite(out, worst, args.design)
     out["design"] = args.design
     what = f"k = {robot.k:g}" if robot.k is not None else f"p_fail = {robot.p_fail:g}"
-    tail = f"paper Table 8: {out['paper_table8']['unacceptable']}" if robot.k is not None \
-        else (f"target {'met' if out['target']['met'] else 'MISSED'} (95 % upper bound "
+    published = out.get("published")
+    tail = ("no published count" if not published or published["unacceptable"] is None else
+            f"published: {published['unacceptable']} of {published['samples']}") \
+        if robot.k is not None else (f"target {'met' if out['target']['met'] else 'MISSED'} (95 % upper bound "
               f"{out['target']['upper95_over_target']:.2f} x p_fail, estimate "
               f"{out['target']['estimate_over_target']:.2f} x p_fail)")
     v = out["requirements"]["vertical"]
@@ -332,6 +342,13 @@ def cmd_montecarlo(args):
         write_json(args.json, out)
         print(f"wrote {args.json}")
     return EXIT_OK
+
+
+def cmd_compare_prototype(args):
+    from .prototype import command
+
+    _stage("the prototype comparison (compare-prototype)")
+    return command(args, _spec)
 
 
 def cmd_run(args):
@@ -376,6 +393,11 @@ def build_parser():
         description="Optimal design of the RobEcolo wooden five-bar robot (CasADi + IPOPT).",
         epilog="exit codes: 0 done, 2 bad input, 3 solve failed / design not satisfied / "
                "check without verdict, 130 / 143 interrupted, 1 internal error")
+    level = p.add_mutually_exclusive_group()
+    level.add_argument("-v", "--verbose", action="store_true",
+                       help="progress in detail (log level DEBUG)")
+    level.add_argument("-q", "--quiet", action="store_true",
+                       help="no progress lines, warnings and results only (log level WARNING)")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     def common(sp):
@@ -439,8 +461,11 @@ def build_parser():
                          f"(default: %(default)s)")
     sp.add_argument("--compliance", choices=("part", "design"), default="part",
                     help="the link compliance checked: the part as cut (re-analysed, when the "
-                         "result has one) or the design the constraints hold for (the eroded "
-                         "design) (default: %(default)s)")
+                         "result has one) or the design the constraints hold for "
+                         "(topology.constraint_design) (default: %(default)s)")
+    sp.add_argument("--spec", default=None,
+                    help="a spec whose [reference] table gives published failure counts to "
+                         "compare with (default: none)")
     sp.add_argument("--seed", default="0", help="random seed >= 0")
     sp.add_argument("--grid", nargs=2, default=["41", "11"], metavar=("NX", "NY"),
                     help=f"workspace grid, boundary included, >= 2 each, at most "
@@ -448,6 +473,14 @@ def build_parser():
     sp.add_argument("--json", help="write the report here")
     sp.add_argument("--plot", help="histogram of the worst deflection (PNG)")
     sp.set_defaults(func=cmd_montecarlo)
+
+    sp = sub.add_parser("compare-prototype", help="the paper's k = 3 robot against the "
+                                                  "prototype's measurements (Tables 4, 5, 7)")
+    common(sp)
+    from .prototype import add_arguments as prototype_arguments
+
+    prototype_arguments(sp)
+    sp.set_defaults(func=cmd_compare_prototype)
 
     sp = sub.add_parser("run", help="the full RobEcolo cascade into one results folder")
     common(sp)
@@ -487,6 +520,15 @@ def _one_line(text):
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
+    # the progress lines of every stage (logger "robecolo_nlp") on this call's stdout
+    handler = show_progress("DEBUG" if args.verbose else "WARNING" if args.quiet else "INFO")
+    try:
+        return _run_command(args)
+    finally:
+        LOGGER.removeHandler(handler)
+
+
+def _run_command(args):
     install_interrupt_handlers()
     try:
         return args.func(args)

@@ -128,6 +128,39 @@ def zz1r_versus_k(ks, series, path, paper_ratio=2.0):
     return path
 
 
+def zz1_versus_k_per_thickness(ks, tables, path):
+    """zz1 of the part against k, one line per candidate thickness.
+
+    ``tables``: per k, the result's ``thickness`` record (``chosen_m`` and ``candidates``:
+    rows with ``thickness_m``, ``zz1_part_kgm2``, ``satisfied``).  Filled markers: the part
+    meets every requirement; open: it misses one; a ring: the thickness kept."""
+    fig, ax = plt.subplots(figsize=(5.4, 3.6))
+    thicknesses = sorted({row["thickness_m"] for tab in tables for row in tab["candidates"]})
+    for th, marker in zip(thicknesses, "os^vDP*X"):
+        rows = [next((r for r in tab["candidates"] if r["thickness_m"] == th), None)
+                for tab in tables]
+        pts = [(k, r) for k, r in zip(ks, rows) if r is not None and
+               r["zz1_part_kgm2"] is not None]
+        line, = ax.plot([k for k, _ in pts], [r["zz1_part_kgm2"] for _, r in pts], "-",
+                        label=f"{th * 1e3:g} mm")
+        for k, r in pts:
+            ax.plot(k, r["zz1_part_kgm2"], marker, color=line.get_color(),
+                    mfc=line.get_color() if r["satisfied"] else "white")
+    for k, tab in zip(ks, tables):
+        kept = next(r for r in tab["candidates"] if r["thickness_m"] == tab["chosen_m"])
+        if kept["zz1_part_kgm2"] is not None:
+            ax.plot(k, kept["zz1_part_kgm2"], "o", ms=13, mfc="none", mec="k")
+    ax.set_xlabel("k")
+    ax.set_ylabel("zz1 of the part [kg m^2]")
+    ax.set_title("the part per thickness (open: misses a requirement; ring: kept)",
+                 fontsize=9)
+    ax.legend(fontsize=7, title="thickness", title_fontsize=7)
+    ax.grid(alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
 def sag_maps(panels, limit_m, path):
     """The vertical sag |w_C| (nominal moduli) over the workspace, one panel per part:
     ``panels`` = [(label, x (nx,), y (ny,), |w| (ny, nx) in m)], the limit as a contour."""

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from ..files import write_json
+from ..progress import info
 
 MANIFEST = "manifest.json"
 FORMAT = 1
@@ -96,7 +97,7 @@ def _inside(folder: Path, rel):
 
 
 class StageRunner:
-    def __init__(self, folder, resume=False, log=print, protected=()):
+    def __init__(self, folder, resume=False, log=info, protected=()):
         self.folder = Path(folder)
         self.resume = resume
         self.log = log

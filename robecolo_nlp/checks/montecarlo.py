@@ -1,4 +1,4 @@
-"""NumPy Monte Carlo checker of an optimised robot (paper Section 6.2, Table 8).
+"""NumPy Monte Carlo checker of an optimised robot (paper Section 6.2).
 
 Independent of the optimiser's code path: it reads only a topology result
 (``TopologyResult``: the link compliance *matrix*, lengths, workspace, loads,
@@ -27,14 +27,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SolveError, SpecError
+from ..files import read_result, write_json
 from ..model import vertical as vmodel
+from ..model.joints import JointStiffness
 from ..model.kinematics import posture
 from ..model.moduli import ModuliLaw
 from ..model.stiffness import DistalLink
 from ..spec import WORKING_MODES, Table
+from ..topology.result import Record, key
 
-#: paper Table 8: unacceptable robots among 50 000, per k
-PAPER_TABLE8 = {2.0: 160, 3.0: 53, 4.0: 29, 5.0: 10}
 
 
 @dataclass
@@ -53,10 +54,12 @@ class VerticalDescription:
     shear_ratio_from: str = "material"
 
     @classmethod
-    def from_result(cls, result, section):
-        """From a ``TopologyResult`` and its ``part.vertical`` section (validated here: the
-        validating reader of the result does not read this section)."""
-        t = Table(section, "part.vertical")
+    def from_result(cls, result, section, label="part.vertical"):
+        """From a ``TopologyResult`` and its ``part.vertical`` section, or another section of
+        that form named ``label``.  Validated here for what the checker uses: a section
+        set on a result after it was read is checked too, and the compliance must be
+        positive definite."""
+        t = Table(section, label)
         load = t.number("load_N", low=0.0, low_open=True, unit="N")
         limit = t.number("limit_m", low=0.0, low_open=True, unit="m")
         entries = t.table("link_compliance").table("entries")
@@ -64,7 +67,7 @@ class VerticalDescription:
         ww, wx, wy, xx, xy, yy = c1
         eig = np.linalg.eigvalsh(np.array([[ww, wx, wy], [wx, xx, xy], [wy, xy, yy]]))
         if not eig.min() > 0:
-            raise SpecError(f"part.vertical.link_compliance.entries: not positive definite "
+            raise SpecError(f"{label}.link_compliance.entries: not positive definite "
                             f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)}); not a "
                             f"compliance")
         if "distal_shear_ratio" in result.material:
@@ -108,6 +111,8 @@ class RobotDescription:
     #: the vertical requirement (None: not checked, ``vertical_skipped`` says why)
     vertical: VerticalDescription | None = None
     vertical_skipped: str | None = None
+    #: the joint and drive springs the design was solved with (None: ideal joints)
+    joints: JointStiffness | None = None
 
     @classmethod
     def from_result(cls, result, use_part=True):
@@ -116,11 +121,16 @@ class RobotDescription:
         part's vertical requirement (``part.vertical``) when the part has one."""
         part = result.extra.get("part") if use_part else None
         vertical, skipped = None, None
-        if part is None:
-            # the vertical compliance exists for the part as cut only (a plate model of
-            # it); the design's in-plane compliance has no out-of-plane counterpart
-            skipped = ("the design's compliance is checked (--compliance design); the "
-                       "vertical compliance is the part's" if use_part is False
+        design_vertical = result.extra.get("design_vertical")
+        if part is None and use_part is False and design_vertical is not None:
+            # the design's own plate compliance (a design solved with the vertical
+            # requirement records it)
+            vertical = VerticalDescription.from_result(result, design_vertical,
+                                                       "design_vertical")
+        elif part is None:
+            skipped = ("the design's compliance is checked (--compliance design) and the "
+                       "result has no design plate compliance (solved without the vertical "
+                       "requirement)" if use_part is False
                        else "the result has no part section")
         elif part.get("vertical") is None:
             skipped = "the result's part has no vertical section (an older result)"
@@ -147,12 +157,141 @@ class RobotDescription:
             k=result.k, critical=result.critical, source=source,
             law=ModuliLaw.from_material(result.material),
             p_fail=target.get("p_fail"), optimiser_seed=target.get("seed"),
-            vertical=vertical, vertical_skipped=skipped)
+            vertical=vertical, vertical_skipped=skipped, joints=_joints_of(result))
+
+
+# --------------------------------------------------------------------------
+# the report
+# --------------------------------------------------------------------------
+
+WHAT = "a Monte Carlo report (montecarlo --json)"
+
+
+class Statistics(Record):
+    """Of the worst deflection of every robot (m)."""
+
+    mean: float = key(required=True, low=0.0, unit="m")
+    std: float = key(required=True, low=0.0, unit="m")
+    p99: float = key(required=True, low=0.0, unit="m")
+    max: float = key(required=True, low=0.0, unit="m")
+
+
+class Requirement(Record):
+    """One requirement's count of failing robots and their worst deflections."""
+
+    unacceptable: int = key(required=True, low=0)
+    fraction: float = key(required=True, low=0.0, high=1.0)
+    ci95: list = key(required=True, length=2, items=float)
+    limit_m: float = key(required=True, low=0.0, low_open=True, unit="m")
+    worst_deflection_m: Statistics = key(required=True)
+    wall_s: float = key(low=0.0, unit="s")
+    # the vertical requirement's
+    load_N: float = key(low=0.0, low_open=True, unit="N")
+    shear_ratio: float = key(low=0.0, low_open=True)
+    shear_ratio_from: str = key(choices=("material", "default"))
+
+
+class Requirements(Record):
+    in_plane: Requirement = key(required=True)
+    vertical: Requirement | None
+
+
+class ProbabilityCheck(Record):
+    """``target``: the check of a failure-probability design against its target."""
+
+    p_fail: float = key(required=True, low=0.0, low_open=True, high=1.0)
+    optimiser_seed: int | None
+    expected_failures_at_target: float = key(low=0.0)
+    upper95_over_target: float = key(low=0.0)
+    estimate_over_target: float = key(low=0.0)
+    met: bool = key(required=True)
+    not_over_designed: bool
+
+
+class MonteCarloResult(Record):
+    """The report of ``run_montecarlo``: a dict (every key as before, ``json.dumps`` and
+    ``write_json`` take it as it is) whose keys are also typed attributes.
+
+    ``"_worst"`` (``worst``: every robot's worst in-plane deflection, an array) is not part
+    of the JSON: ``to_dict`` and ``write`` leave it out.  Keys a caller adds (``design``,
+    ``constraint_design_check``, ...) are kept and written."""
+
+    samples: int = key(required=True, low=1)
+    seed: int = key(required=True, low=0)
+    grid: list = key(required=True, length=2, items=int)
+    grid_points: int = key(low=1)
+    link_compliance_of: str = key(choices=("design", "part"))
+    loads: list = key(items=list)
+    k: float | None = key(required=True, low=0.0)
+    u_max_m: float = key(required=True, low=0.0, low_open=True, unit="m")
+    unacceptable: int = key(required=True, low=0)
+    fraction: float = key(required=True, low=0.0, high=1.0)
+    ci95: list = key(required=True, length=2, items=float)
+    ci_method: str
+    unacceptable_means: str
+    requirements: Requirements
+    unacceptable_both: int | None = key(low=0)
+    vertical_skipped: str | None
+    moduli: dict
+    redrawn_moduli: int = key(low=0)
+    truncation: str
+    worst_deflection_m: Statistics
+    mc_wall_s: float = key(low=0.0, unit="s")
+    bounds_implied_by_k: dict = key(values=float)
+    published: dict
+    target: ProbabilityCheck
+    taylor_vs_mc: dict
+    wall_s: float = key(low=0.0, unit="s")
+    design: str
+    constraint_design_check: dict
+
+    #: the key of the per-robot array (not written)
+    WORST = "_worst"
+
+    @property
+    def worst(self):
+        """Every robot's worst in-plane deflection (m), or None once a caller took it."""
+        return self.get(self.WORST)
+
+    def to_dict(self):
+        """The JSON object: plain dicts and lists, without the per-robot array."""
+        out = super().to_dict()
+        out.pop(self.WORST, None)
+        return out
+
+    def write(self, path):
+        """The report as JSON at ``path`` (atomically); returns the dict written."""
+        data = self.to_dict()
+        write_json(path, data)
+        return data
+
+    @classmethod
+    def _check_more(cls, table):
+        if cls.WORST in table.data:
+            raise SpecError(f"{table._name(cls.WORST)}: the per-robot array is not part of a "
+                            f"report file")
+
+    @classmethod
+    def from_file(cls, path):
+        """A report written by ``write`` (``montecarlo --json``), validated."""
+        return read_result(path, None, WHAT, lambda data, source: cls.from_dict(data))
 
 
 def sample_moduli(rng, n, mean, std, floor_fraction=0.05, distribution="normal"):
     """(4, n) moduli of the law and the number of normal draws redrawn below the floor."""
     return ModuliLaw(distribution, mean, std, floor_fraction).sample(rng, n)
+
+
+def _joints_of(result):
+    """The springs a result records (``joints``, written when they were enabled)."""
+    values = result.extra.get("joints")
+    if values is None:
+        return None
+    t = Table(values, "joints")
+    return JointStiffness(*(math.inf if values.get(name) is None else
+                            t.number(name, low=0.0, low_open=True)
+                            for name in ("drive_torsion_Nm_per_rad", "drive_tilt_Nm_per_rad",
+                                         "bearing_radial_N_per_m", "bearing_tilt_Nm_per_rad")))
 
 
 def leg_terms(robot: RobotDescription, x, y):
@@ -172,9 +311,21 @@ def leg_terms(robot: RobotDescription, x, y):
     return out
 
 
+def joint_series(robot, x, y):
+    """(s_1, s_2) (m/N): the legs' series compliance of the joint springs at (x, y), or
+    (0, 0) for ideal joints (``robot.joints`` None)."""
+    joints = getattr(robot, "joints", None)
+    if joints is None:
+        return 0.0, 0.0
+    p = posture(np.asarray(x, float), np.asarray(y, float), robot.l0, robot.l1, robot.l2,
+                robot.working_mode)
+    return joints.leg_series(p, robot.l1)
+
+
 def worst_deflection(robot, e, x, y, chunk=2048):
     """Worst |u| over the configurations (x, y) and the loads, per sample (n,)."""
     (u1, a1), (u2, a2) = leg_terms(robot, x, y)
+    s1, s2 = joint_series(robot, x, y)
     b = robot.l2 / robot.distal_area
     # entries of the projectors u_i u_i^T, one column per configuration
     p1 = (u1[:, 0] ** 2, u1[:, 0] * u1[:, 1], u1[:, 1] ** 2)
@@ -182,8 +333,8 @@ def worst_deflection(robot, e, x, y, chunk=2048):
     worst = np.empty(e.shape[1])
     for s0 in range(0, e.shape[1], chunk):
         ep1, ep2, ed1, ed2 = (e[i, s0:s0 + chunk, None] for i in range(4))
-        k1 = 1.0 / (a1 / ep1 + b / ed1)                                      # (s, n)
-        k2 = 1.0 / (a2 / ep2 + b / ed2)
+        k1 = 1.0 / (a1 / ep1 + b / ed1 + s1)                                 # (s, n)
+        k2 = 1.0 / (a2 / ep2 + b / ed2 + s2)
         kxx = k1 * p1[0] + k2 * p2[0]
         kxy = k1 * p1[1] + k2 * p2[1]
         kyy = k1 * p1[2] + k2 * p2[2]
@@ -203,8 +354,10 @@ def vertical_worst_deflection(robot, e, x, y):
     v = robot.vertical
     p = posture(np.asarray(x, float).ravel(), np.asarray(y, float).ravel(), robot.l0,
                 robot.l1, robot.l2, robot.working_mode)
+    joints = getattr(robot, "joints", None)
     return vmodel.worst_deflection(vmodel.geometry(p), v.c1, v.terms, e, v.load_N,
-                                   robot.mirrored)
+                                   robot.mirrored, joints=None if joints is None else
+                                   joints.vertical_terms(robot.l1))
 
 
 def deflection_norms(robot, e, x, y, force):
@@ -248,14 +401,16 @@ def _requirement(worst, limit, wall):
 
 
 def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11),
-                   reliability=None):
-    """The report (a dict) of ``samples`` robots on the ``grid`` workspace grid.
+                   reliability=None, reference=None) -> MonteCarloResult:
+    """The report (``MonteCarloResult``, a dict) of ``samples`` robots on the ``grid``
+    workspace grid.
 
     ``unacceptable`` / ``fraction`` (and ``ci95``, ``target``) count the robots that fail
-    either requirement; ``requirements`` has each requirement's own count and worst
+    either requirement; ``reference`` (the spec's ``[reference]``, or None) adds the published
+    count for the robot's k (``published``); ``requirements`` has each requirement's own count and worst
     deflections (``vertical`` None when ``robot.vertical`` is None, ``vertical_skipped``
-    then says why).  ``worst_deflection_m`` and ``_worst`` (every robot's worst, an
-    array the caller pops) are the in-plane ones."""
+    then says why).  ``worst_deflection_m`` and ``_worst`` (``worst``: every robot's worst,
+    an array the caller pops; not written) are the in-plane ones."""
     t0 = time.perf_counter()
     if robot.optimiser_seed is not None and int(seed) == int(robot.optimiser_seed):
         raise SpecError(f"--seed: {seed} is the optimiser's own sample seed; "
@@ -292,7 +447,9 @@ def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11
     bad = int(np.count_nonzero(fails))
     lo, hi = wilson_interval(bad, samples)
     k = robot.k
-    paper = PAPER_TABLE8.get(float(k)) if k is not None else None
+    # the published count for this k (the spec's [reference]: e.g. the paper's Table 8)
+    published = None if reference is None or k is None else \
+        reference.montecarlo_failures.get(float(k))
     out = {
         "samples": samples, "seed": seed, "grid": list(grid), "grid_points": int(gx.size),
         "link_compliance_of": robot.source,
@@ -314,8 +471,10 @@ def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11
         out["bounds_implied_by_k"] = {
             "chebyshev_two_sided": 1.0 / (k * k) if k else 1.0,
             "cantelli_one_sided": 1.0 / (1.0 + k * k)}
-        out["paper_table8"] = {"unacceptable": paper,
-                               "fraction": paper / 50_000 if paper is not None else None}
+        if reference is not None:
+            n_pub = reference.montecarlo_samples
+            out["published"] = {"unacceptable": published, "samples": n_pub,
+                                "fraction": None if published is None else published / n_pub}
     if robot.p_fail is not None:
         p = robot.p_fail
         out["target"] = {
@@ -343,5 +502,5 @@ def run_montecarlo(robot: RobotDescription, samples=50_000, seed=0, grid=(41, 11
             "std_rel_err": max(abs(r_["taylor_std_m"] / r_["mc_std_m"] - 1) for r_ in rows),
         }
     out["wall_s"] = time.perf_counter() - t0
-    out["_worst"] = worst
-    return out
+    out[MonteCarloResult.WORST] = worst
+    return MonteCarloResult(out)

@@ -53,6 +53,9 @@ class ModelParameters:
     aggregate_ks: float = 0.0
     smooth_abs: float = 0.0
     smooth_corner_px: float = 0.0
+    # the noise of the end-effector point (case A); None: ``noise_px``, which is then the
+    # noise of every observed feature (``noise_px`` is always the leg edges', case B)
+    end_effector_noise_px: float | None = None
 
     @classmethod
     def from_spec(cls, spec):
@@ -64,7 +67,27 @@ class ModelParameters:
             noise_px=q.pixel_noise_px, max_error=q.max_position_error_m,
             controller=q.controller, sin_xi_min=q.sin_xi_min, type1_sin_min=q.type1_sin_min,
             base_clearance=r.base_clearance_m, noise_model=q.leg_noise_model,
+            end_effector_noise_px=getattr(q, "end_effector_noise_px", None),
         )
+
+    @property
+    def leg_edge_noise_px(self):
+        """The noise on the leg edges' frame crossings (case B)."""
+        return self.noise_px
+
+    @property
+    def point_noise_px(self):
+        """The noise on the end-effector point (case A)."""
+        return self.noise_px if self.end_effector_noise_px is None else self.end_effector_noise_px
+
+    @property
+    def c4_noise_px(self):
+        """The noise of the feature the C4 controller observes."""
+        return self.leg_edge_noise_px if self.controller == "B" else self.point_noise_px
+
+    @property
+    def c4_feature(self):
+        return "leg_edges" if self.controller == "B" else "end_effector_point"
 
 
 def evaluate(params: ModelParameters, design_values, x, y):
@@ -111,13 +134,13 @@ def evaluate(params: ModelParameters, design_values, x, y):
     depth = cam_model.to_camera(pose, x, y, 0.0)[2]
     out["C3"].append(depth - 0.05)  # in front of the camera, 5 cm at least
 
-    # C4: worst end-effector error from +-noise pixel shifts
+    # C4: worst end-effector error from +-noise pixel shifts of the observed feature
     if params.controller == "B":
-        err2 = cam_model.case_b_error_squares(pose, intr, p, params.noise_px,
+        err2 = cam_model.case_b_error_squares(pose, intr, p, params.leg_edge_noise_px,
                                               params.noise_model, params.smooth_abs,
                                               params.smooth_corner_px)
     else:
-        err2 = cam_model.case_a_error_squares(pose, intr, x, y, params.noise_px)
+        err2 = cam_model.case_a_error_squares(pose, intr, x, y, params.point_noise_px)
     emax2 = params.max_error ** 2
     out["C4"] = [1.0 - e2 / emax2 for e2 in err2]
     if not xp.symbolic:
@@ -126,6 +149,24 @@ def evaluate(params: ModelParameters, design_values, x, y):
         out["error_m"] = np.sqrt(np.max(np.stack(np.broadcast_arrays(*err2)), axis=0))
     out["sin_xi"] = sx
     return out
+
+
+def admissible_noise(params: ModelParameters, error_m):
+    """The pixel noise at which C4's error reaches ``max_error``, for a worst error
+    ``error_m`` at the C4 feature's noise (``c4_noise_px``).
+
+    The error models are linear in the noise: case B's line shifts are the noise times
+    bounds that do not depend on it (``camera.leg_line_offset_bound``, smoothed or not), and
+    dp = N^-1 eps is linear in them; case A's dp is the noise times the back-projection's
+    derivatives.  So the error at noise sigma is sigma / sigma_0 times the error at
+    sigma_0, and the admissible noise sigma_0 max_error / error_m (no search needed)."""
+    noise = params.c4_noise_px
+    return {"controller": params.controller, "feature": params.c4_feature,
+            "noise_px": noise, "max_error_m": float(error_m),
+            "limit_m": params.max_error,
+            "admissible_noise_px": float(noise * params.max_error / error_m)
+            if error_m > 0 else None,
+            "rule": "linear in the noise: admissible = noise_px x limit_m / max_error_m"}
 
 
 def ks_min(values, rho):

@@ -1,4 +1,5 @@
-"""The judge's report on a link-length design: footprint, model summary, verdict."""
+"""The judge's report on a link-length design: footprint, model summary, verdict, and the
+pixel noise the design admits (``verification.admissible_noise``)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -18,7 +19,9 @@ def model_summary(spec):
         "working_mode": spec.robot.working_mode, "assembly_mode": spec.robot.assembly_mode,
         "controller": r.controller, "leg_noise_model": r.leg_noise_model,
         "camera_fov_deg": [hfov, vfov], "f_px": spec.camera.focal_length_px,
-        "pixel_noise_px": r.pixel_noise_px, "max_position_error_m": r.max_position_error_m,
+        "pixel_noise_px": r.pixel_noise_px,
+        "end_effector_noise_px": getattr(r, "end_effector_noise_px", r.pixel_noise_px),
+        "max_position_error_m": r.max_position_error_m,
         "sin_xi_min": r.sin_xi_min, "type1_sin_min": r.type1_sin_min,
         "base_clearance_m": spec.robot.base_clearance_m,
         "distal_diameter_m": spec.robot.distal_diameter_m,
@@ -48,6 +51,9 @@ def check_design(spec, design, step=None, fov_sweep=()):
     dv = (design.l0, design.l1, design.l2, design.camera)
     step = step or spec.length_problem.verify_step_m
     ver, fmap = verify(params, dv, req.workspace_width_m, req.workspace_height_m, step=step)
+    if ver.get("max_error_in_rectangle_m") is not None:
+        # the pixel noise at which C4 reaches its limit in the judged rectangle
+        ver["admissible_noise"] = cons.admissible_noise(params, ver["max_error_in_rectangle_m"])
     sweep = None
     if fov_sweep:
         sweep = []

@@ -1,15 +1,16 @@
 """The result of problem 1: one type for a judged design (check) and a solved one (solve).
 
 ``LengthsResult.to_dict`` is what ``check-lengths --json`` and
-``solve-lengths --out`` write; ``LengthsResult.from_file`` reads it back and
-validates it like a spec (every field named in the message).
+``solve-lengths --out`` write (``LengthsResult.write``); ``LengthsResult.from_file``
+reads it back and validates it like a spec (every field named in the message), every
+key ``to_dict`` writes included: a result read back writes the same bytes again.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 from ..errors import SpecError
-from ..files import read_result
+from ..files import read_result, write_json
 from ..spec import LengthDesign, Table
 
 RESULT_KINDS = ("check", "solve")
@@ -68,6 +69,12 @@ class LengthsResult:
             out["fov_sensitivity"] = self.fov_sensitivity
         return out
 
+    def write(self, path):
+        """The result as JSON at ``path`` (atomically); returns the dict written."""
+        data = self.to_dict()
+        write_json(path, data)
+        return data
+
     @classmethod
     def from_dict(cls, data, source="lengths result"):
         t = Table(data, "")
@@ -80,20 +87,38 @@ class LengthsResult:
             raise SpecError(f"{source}: verification.rectangle_fits = {fits} but the rectangle "
                             f"is {'missing' if rect is None else 'given'}")
         ver.number("largest_scale", low=0.0)
-        solver = None
+        if ver.raw("limiting_constraint") is not None:
+            ver.text("limiting_constraint")
+        solver = sampling = center = samples = None
+        history = t.raw("history", [])
         if kind == "solve":
             solver = t.table("solver").data
             Table(solver, "solver").text("status")
+            sampling = t.raw("sampling")
+            if not (isinstance(sampling, list) and len(sampling) == 2 and
+                    all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
+                        for v in sampling)):
+                raise SpecError(f"sampling: expected 2 integers >= 1 (samples across the "
+                                f"rectangle's width and height), got {sampling!r}")
+            t.number_list("nlp_rectangle_center", 2, unit="m")
+            center = t.raw("nlp_rectangle_center")
+            samples = t.integer("nlp_samples", low=1)
+            if not isinstance(history, list):
+                raise SpecError(f"history: expected a list, got {type(history).__name__}")
+        readings = t.table("footprints_all_readings_m2", {})
+        for name in readings.data:
+            readings.number(name, low=0.0, unit="m^2")
+        fov = t.raw("fov_sensitivity", None)
+        if fov is not None:
+            t.list_of_tables("fov_sensitivity")
         return cls(kind=kind, design=design,
                    footprint_m2=t.number("footprint_m2", low=0.0, low_open=True, unit="m^2"),
                    footprint_kind=t.text("footprint_kind"),
                    footprints_all_readings_m2=t.raw("footprints_all_readings_m2", {}),
-                   verification=ver.data, model=t.raw("model", {}),
+                   verification=ver.data, model=t.table("model", {}).data,
                    success=t.boolean("success"), solver=solver,
-                   history=t.raw("history", []), sampling=t.raw("sampling", None),
-                   nlp_rectangle_center=t.raw("nlp_rectangle_center", None),
-                   nlp_samples=t.raw("nlp_samples", None),
-                   fov_sensitivity=t.raw("fov_sensitivity", None), spec=t.raw("spec", ""))
+                   history=history, sampling=sampling, nlp_rectangle_center=center,
+                   nlp_samples=samples, fov_sensitivity=fov, spec=t.text("spec", ""))
 
     @classmethod
     def from_file(cls, path):

@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SolveError
+from ..progress import info
 from ..solvers.drivers import SolveOutcome, make_driver
 from ..spec import LengthDesign, Pose
 from . import constraints as cons
@@ -113,7 +114,7 @@ def _solver_record(solver_config, driver, last: SolveOutcome, total_iter, total_
     return record
 
 
-def solve_from(spec, params, solver_config, start: LengthDesign, log=print,
+def solve_from(spec, params, solver_config, start: LengthDesign, log=info,
                sampling=None, max_refinements=None, verify_result=True):
     """Solve from one start; exchange (adaptive refinement) until the fine grid agrees.
 
@@ -176,7 +177,7 @@ def judge(spec, params, result):
     return result
 
 
-def solve_lengths(spec, params, solver_config, starts=None, log=print, sampling=None,
+def solve_lengths(spec, params, solver_config, starts=None, log=info, sampling=None,
                   max_refinements=None):
     """Multi-start solve; the best *verified* result wins (raises SolveError if none)."""
     solver_config.check_problem("lengths")

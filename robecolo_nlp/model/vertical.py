@@ -31,6 +31,12 @@ symmetric positive definite for positive moduli, so w_C has the sign of F_z and
 function, and the "vector" and "norm" routes of ``model.stiffness`` coincide for a
 scalar.
 
+Optional joint and drive springs (``model.joints``: the drive's tilt at A_i, the bearings'
+tilt at B_i and C) add to each leg a compliance J_i at C that the moduli do not scale:
+C_leg,i = P_i / E_p,i + D_i / E_d,i + J_i; a leg is then the triple (P_i, D_i, J_i)
+instead of the pair (P_i, D_i).  Without them (``joints`` None) every function computes
+exactly what it computes for the ideal joints.
+
 Moduli are ordered pi_E = (E_prox1, E_prox2, E_dist1, E_dist2), the distal shear
 modulus G_d = ``shear_ratio`` E_d (one random factor per link scales both).  The
 formulas are component-wise: NumPy arrays broadcast (configurations x sampled
@@ -45,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from ..threads import blas_threads
+from .joints import JointStiffness, vertical_leg_compliance
 from .kinematics import posture as _posture
 from .stiffness import DistalLink
 
@@ -140,20 +147,35 @@ def distal_at_c(terms, ex, ey):
             d_pp * ex * ex + d_tt * ey * ey)
 
 
-def leg_compliances(geom, c1, terms, mirrored=True):
+def leg_compliances(geom, c1, terms, mirrored=True, joints=None):
     """((P_1, D_1), (P_2, D_2)): each leg's compliance at C is P_i / E_p,i + D_i / E_d,i.
 
     ``geom`` the eight numbers of ``GEOMETRY``; ``c1`` the link's six entries (``ENTRIES``)
-    at unit modulus in the link frame; ``terms`` ``DistalBeam.terms()``."""
+    at unit modulus in the link frame; ``terms`` ``DistalBeam.terms()``.  ``joints``
+    (``JointStiffness.vertical_terms(l1)``): each leg the triple (P_i, D_i, J_i), J_i the
+    joint springs' compliance at C (``model.joints.vertical_leg_compliance``)."""
     l2 = terms[0]
     w1x, w1y, w2x, w2y, u1x, u1y, u2x, u2y = geom
-    return ((proximal_at_c(c1, w1x, w1y, u1x, u1y, l2, False), distal_at_c(terms, u1x, u1y)),
+    legs = ((proximal_at_c(c1, w1x, w1y, u1x, u1y, l2, False), distal_at_c(terms, u1x, u1y)),
             (proximal_at_c(c1, w2x, w2y, u2x, u2y, l2, mirrored), distal_at_c(terms, u2x, u2y)))
+    if joints is None:
+        return legs
+    return ((*legs[0], vertical_leg_compliance(joints, l2, w1x, w1y, u1x, u1y)),
+            (*legs[1], vertical_leg_compliance(joints, l2, w2x, w2y, u2x, u2y)))
 
 
 def combine(p, d, inv_ep, inv_ed):
     """The six entries of P / E_p + D / E_d (``inv_*``: 1 / modulus)."""
     return tuple(pk * inv_ep + dk * inv_ed for pk, dk in zip(p, d))
+
+
+def leg_total(leg, inv_ep, inv_ed):
+    """The six entries of a leg's compliance at C: ``combine`` of its (P, D), plus its
+    joint springs' J where the leg carries them."""
+    c = combine(leg[0], leg[1], inv_ep, inv_ed)
+    if len(leg) > 2:
+        c = tuple(ck + jk for ck, jk in zip(c, leg[2]))
+    return c
 
 
 def adjugate(m):
@@ -172,8 +194,8 @@ def inverse(m):
 
 
 def leg_stiffness(leg, e_p, e_d):
-    """K_leg = (P / E_p + D / E_d)^-1: the leg's 3x3 stiffness at C (six entries)."""
-    return inverse(combine(leg[0], leg[1], 1.0 / e_p, 1.0 / e_d))
+    """K_leg = (P / E_p + D / E_d (+ J))^-1: the leg's 3x3 stiffness at C (six entries)."""
+    return inverse(leg_total(leg, 1.0 / e_p, 1.0 / e_d))
 
 
 def end_effector_stiffness(legs, moduli):
@@ -189,9 +211,8 @@ def compliance_ww(legs, moduli):
     (C_1^-1 + C_2^-1)^-1 = C_1 (C_1 + C_2)^-1 C_2: one 3x3 inverse instead of three, and
     no difference of large numbers when one leg is much softer than the other."""
     e_p1, e_p2, e_d1, e_d2 = moduli
-    (p1, d1), (p2, d2) = legs
-    c1 = combine(p1, d1, 1.0 / e_p1, 1.0 / e_d1)
-    c2 = combine(p2, d2, 1.0 / e_p2, 1.0 / e_d2)
+    c1 = leg_total(legs[0], 1.0 / e_p1, 1.0 / e_d1)
+    c2 = leg_total(legs[1], 1.0 / e_p2, 1.0 / e_d2)
     adj, det = adjugate(tuple(a + b for a, b in zip(c1, c2)))
     return _form_ww(c1, adj, c2) / det
 
@@ -203,19 +224,20 @@ def _form_ww(x, a, y):
             + x[2] * (a[2] * y[0] + a[4] * y[1] + a[5] * y[2]))
 
 
-def deflection(geom, c1, terms, moduli, fz, mirrored=True):
-    """w_C (m, signed like F_z) for the vertical load ``fz`` (N) at C."""
-    return fz * compliance_ww(leg_compliances(geom, c1, terms, mirrored), moduli)
+def deflection(geom, c1, terms, moduli, fz, mirrored=True, joints=None):
+    """w_C (m, signed like F_z) for the vertical load ``fz`` (N) at C (``joints``:
+    ``JointStiffness.vertical_terms(l1)`` or None)."""
+    return fz * compliance_ww(leg_compliances(geom, c1, terms, mirrored, joints), moduli)
 
 
 # --------------------------------------------------------------------------
 # NumPy: many configurations x many sampled robots (Monte Carlo)
 # --------------------------------------------------------------------------
 
-def _grid_legs(geom, c1, terms, mirrored):
+def _grid_legs(geom, c1, terms, mirrored, joints=None):
     geom = [np.asarray(g, float).ravel() for g in geom]
     return leg_compliances(geom, tuple(float(x) for x in np.ravel(c1)),
-                           tuple(float(x) for x in terms), mirrored)
+                           tuple(float(x) for x in terms), mirrored, joints)
 
 
 #: numbers per array in one block of samples.  Measured for 50 000 robots x 451
@@ -228,15 +250,22 @@ BLOCK = 2 ** 14
 def _sample_coefficients(legs):
     """(4, 9, n): the entries that ``compliance_ww`` reads, as linear forms in the inverse
     moduli (1/E_p1, 1/E_p2, 1/E_d1, 1/E_d2): C_1[:, 0], C_2[:, 0] and the (th, th) block
-    of C_1 + C_2 (its first column is the sum of the first two)."""
-    (p1, d1), (p2, d2) = legs
+    of C_1 + C_2 (its first column is the sum of the first two).  Legs with joint springs
+    give (5, 9, n): the fifth form is the springs' constant share (its factor 1)."""
+    (p1, d1), (p2, d2) = (leg[:2] for leg in legs)
     n = p1[0].size
-    coef = np.zeros((4, 9, n))
+    springs = len(legs[0]) > 2
+    coef = np.zeros((5 if springs else 4, 9, n))
     for k in range(3):
         coef[0, k], coef[2, k] = p1[k], d1[k]
         coef[1, 3 + k], coef[3, 3 + k] = p2[k], d2[k]
         coef[0, 6 + k], coef[1, 6 + k] = p1[3 + k], p2[3 + k]
         coef[2, 6 + k], coef[3, 6 + k] = d1[3 + k], d2[3 + k]
+    if springs:
+        j1, j2 = legs[0][2], legs[1][2]
+        for k in range(3):
+            coef[4, k], coef[4, 3 + k] = j1[k], j2[k]
+            coef[4, 6 + k] = j1[3 + k] + j2[3 + k]
     return coef
 
 
@@ -247,7 +276,7 @@ def _block_compliance(coef, inv_e, out):
     follows is ``compliance_ww``'s adjugate and product, on arrays of one block so that
     they stay in cache."""
     n = coef.shape[2]
-    t = (inv_e @ coef.reshape(4, 9 * n)).reshape(-1, 9, n)
+    t = (inv_e @ coef.reshape(coef.shape[0], 9 * n)).reshape(-1, 9, n)
     x = [t[:, k] for k in range(3)]
     y = [t[:, 3 + k] for k in range(3)]
     s = [x[k] + y[k] for k in range(3)] + [t[:, 6 + k] for k in range(3)]
@@ -256,18 +285,22 @@ def _block_compliance(coef, inv_e, out):
     return out
 
 
-def compliance_samples(geom, c1, terms, moduli, mirrored=True, block=BLOCK, reduce=None):
+def compliance_samples(geom, c1, terms, moduli, mirrored=True, block=BLOCK, reduce=None,
+                       joints=None):
     """(K_C^-1)_ww for every sampled robot (rows) at every configuration (columns).
 
     ``moduli`` (4, s): the four moduli of s robots.  ``reduce``: None returns (s, n);
     ``"max"`` returns the per-robot maximum over the configurations (s,), without
     holding the (s, n) array.  The samples are taken in blocks of about ``block``
-    numbers per array (a loop over blocks, not samples; see ``BLOCK``)."""
+    numbers per array (a loop over blocks, not samples; see ``BLOCK``).  ``joints``:
+    ``JointStiffness.vertical_terms(l1)`` or None (ideal joints)."""
     if reduce not in (None, "max"):
         raise ValueError(f"reduce: None or 'max', got {reduce!r}")
-    coef = _sample_coefficients(_grid_legs(geom, c1, terms, mirrored))
+    coef = _sample_coefficients(_grid_legs(geom, c1, terms, mirrored, joints))
     n = coef.shape[2]
     inv = 1.0 / np.asarray(moduli, float).reshape(4, -1).T        # (s, 4)
+    if joints is not None:     # the springs' share: a fifth factor, 1 for every robot
+        inv = np.hstack([inv, np.ones((inv.shape[0], 1))])
     s = inv.shape[0]
     rows = max(1, block // max(n, 1))
     full = np.empty((s, n)) if reduce is None else None
@@ -285,23 +318,24 @@ def compliance_samples(geom, c1, terms, moduli, mirrored=True, block=BLOCK, redu
     return full if reduce is None else worst
 
 
-def worst_deflection(geom, c1, terms, moduli, fz, mirrored=True, block=BLOCK):
+def worst_deflection(geom, c1, terms, moduli, fz, mirrored=True, block=BLOCK, joints=None):
     """Worst |w_C| over the configurations, per sampled robot (s,)."""
-    return abs(fz) * compliance_samples(geom, c1, terms, moduli, mirrored, block, "max")
+    return abs(fz) * compliance_samples(geom, c1, terms, moduli, mirrored, block, "max",
+                                        joints)
 
 
 # --------------------------------------------------------------------------
 # Taylor moments (paper eqs. 8-9) and the constraint rows
 # --------------------------------------------------------------------------
 
-def _moments_function(e_mean, e_std, mirrored):
+def _moments_function(e_mean, e_std, mirrored, joints=None):
     c = ca.SX.sym("c", 6)
     g = ca.SX.sym("geom", 8)
     d = ca.SX.sym("d", 5)
     fz = ca.SX.sym("fz")
     e = ca.SX.sym("E", 4)
     legs = leg_compliances([g[i] for i in range(8)], [c[i] for i in range(6)],
-                           [d[i] for i in range(5)], mirrored)
+                           [d[i] for i in range(5)], mirrored, joints)
     w = ca.fabs(fz) * compliance_ww(legs, [e[i] for i in range(4)])   # |w_C|, smooth in E
     # independent normal moduli: sigma_ij = s^2 d_ij, sigma_ijk = 0,
     # sigma_ijkl - sigma_ij sigma_kl = s^4 (d_ik d_jl + d_il d_jk)
@@ -325,12 +359,15 @@ class VerticalReliabilityModel:
 
     ``moments(c, geom, d, fz)``: CasADi Function of one configuration (c: the link's six
     entries, geom: ``GEOMETRY``, d: ``DistalBeam.terms()``); derivatives in the moduli
-    are exact (symbolic).  ``mirrored`` is part of the model.
+    are exact (symbolic).  ``mirrored`` and the joint springs (``joints``:
+    ``JointStiffness.vertical_terms(l1)`` or None) are part of the model.
     """
 
-    def __init__(self, e_mean, e_std, mirrored=True):
+    def __init__(self, e_mean, e_std, mirrored=True, joints=None):
         self.e_mean, self.e_std, self.mirrored = e_mean, e_std, mirrored
-        self.moments, self.deflection = _moments_function(e_mean, e_std, mirrored)
+        self.joints = None if joints is None else tuple(float(v) for v in joints)
+        self.moments, self.deflection = _moments_function(e_mean, e_std, mirrored,
+                                                          self.joints)
 
     def evaluate(self, c1, geom, terms, fz):
         """NumPy: (mean, std) of |w_C| at many configurations (geom: (8, n))."""
@@ -345,8 +382,9 @@ class VerticalReliabilityModel:
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+        self.joints = state.get("joints")
         self.moments, self.deflection = _moments_function(self.e_mean, self.e_std,
-                                                          self.mirrored)
+                                                          self.mirrored, self.joints)
 
 
 @dataclass
@@ -363,21 +401,37 @@ class VerticalRobot:
     reliability: VerticalReliabilityModel
     working_mode: tuple
     mirrored: bool
+    #: the joint and drive springs (``model.joints``); None: ideal joints
+    joints: JointStiffness | None = None
 
     @classmethod
     def from_spec(cls, spec, lengths, fz=20.0, u_max=None, shear_ratio=DEFAULT_SHEAR_RATIO,
-                  shear_factor=None):
+                  shear_factor=None, joints="spec"):
         """The spec's robot, material and mirroring; the vertical load and limit are not in
-        the spec (``u_max`` None: the spec's in-plane limit)."""
+        the spec (``u_max`` None: the spec's in-plane limit).  ``joints``: "spec" (the
+        spec's ``joints`` table where enabled, else None), None or a ``JointStiffness``."""
         m, t = spec.material, spec.topology
+        if isinstance(joints, str):
+            joints = JointStiffness.from_spec(spec)
         beam = DistalBeam(lengths.l2, DistalLink(spec.robot.distal_diameter_m,
                                                  t.distal_wall_thickness_m),
                           shear_ratio, shear_factor)
         mirrored = t.proximal_2_mirrored
+        terms = None if joints is None else joints.vertical_terms(lengths.l1)
         return cls(lengths.l0, lengths.l1, lengths.l2, beam, float(fz),
                    spec.requirements.u_max_m if u_max is None else float(u_max),
-                   VerticalReliabilityModel(m.E_mean_Pa, m.E_std_Pa, mirrored),
-                   spec.robot.mode_signs, mirrored)
+                   VerticalReliabilityModel(m.E_mean_Pa, m.E_std_Pa, mirrored, terms),
+                   spec.robot.mode_signs, mirrored, joints)
+
+    def __post_init__(self):
+        if getattr(self.reliability, "joints", None) != self.joint_terms:
+            raise ValueError("VerticalRobot: its reliability model was built for other joint "
+                             "springs (VerticalRobot.from_spec builds both)")
+
+    @property
+    def joint_terms(self):
+        """``JointStiffness.vertical_terms(l1)``, or None for ideal joints."""
+        return None if self.joints is None else self.joints.vertical_terms(self.l1)
 
     def geometry_at(self, x, y):
         """(8, n) ``GEOMETRY`` at the end-effector positions (x, y)."""
@@ -395,7 +449,11 @@ class VerticalRobot:
         """w_C (m) at every configuration (moduli None: all at their mean); moduli of shape
         (4, s, 1) broadcast to (s, n)."""
         e = (self.reliability.e_mean,) * 4 if moduli is None else moduli
-        return deflection(np.asarray(geom, float), c1, self.terms, e, self.fz, self.mirrored)
+        if self.joints is None:
+            return deflection(np.asarray(geom, float), c1, self.terms, e, self.fz,
+                              self.mirrored)
+        return deflection(np.asarray(geom, float), c1, self.terms, e, self.fz, self.mirrored,
+                          self.joint_terms)
 
     def ud_grid(self, c1, geom, k):
         mean, std = self.reliability.evaluate(c1, geom, self.terms, self.fz)

@@ -2,7 +2,7 @@
 
 The blueprint (the intermediate projected design) is contoured at 0.5 by
 marching squares (contourpy, matplotlib's contouring engine); the closed
-polylines, in millimetres, are the outline the workshop cuts (DXF R12 and
+polylines, in millimetres, are the outline the workshop cuts (DXF R2010 and
 SVG).  The part is then re-analysed twice with the same robot model and
 reliability target:
 
@@ -17,6 +17,10 @@ computed on (b) with the plate model of the link (``fe.plate``) and the five-bar
 its plane (``model.vertical``), and the section says which requirement sizes the part.
 """
 from __future__ import annotations
+
+import threading
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
@@ -47,20 +51,94 @@ def outlines_mm(mesh, field, level=0.5):
     return [np.asarray(p) for p in gen.lines(level) if len(p) >= 4]
 
 
-def dxf_text(polylines):
-    """Minimal DXF R12: one closed POLYLINE per outline, units mm."""
-    out = ["0", "SECTION", "2", "HEADER", "9", "$INSUNITS", "70", "4", "0", "ENDSEC",
-           "0", "SECTION", "2", "ENTITIES"]
+#: the DXF's layers: the part's outer boundaries, and its holes (the loops inside an odd
+#: number of other loops)
+OUTER_LAYER, HOLES_LAYER = "OUTER", "HOLES"
+#: the DXF's version: R2010 (AC1024), LWPOLYLINE entities and layers in a table
+DXF_VERSION = "R2010"
+#: ezdxf's option for reproducible output is process-wide; writers take turns at it
+_DXF_LOCK = threading.Lock()
+
+
+def signed_area(loop):
+    """Shoelace area of a closed polygon (n, 2): > 0 counter-clockwise."""
+    p = np.asarray(loop, float)
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def outline_loops(polylines):
+    """The outline's closed loops as (points (n, 2) in mm, is_hole): each without a repeated
+    closing vertex, the outer boundaries counter-clockwise and the holes clockwise.  A loop
+    is a hole when it lies inside an odd number of the others (the loops of a level set do
+    not cross, so one vertex tells); degenerate loops (under 3 vertices) are left out."""
+    from matplotlib.path import Path as PolygonPath
+
+    loops = []
     for line in polylines:
-        out += ["0", "POLYLINE", "8", "OUTLINE", "66", "1", "70", "1"]
-        for x, y in line:
-            out += ["0", "VERTEX", "8", "OUTLINE", "10", f"{x:.4f}", "20", f"{y:.4f}"]
-        out += ["0", "SEQEND"]
-    out += ["0", "ENDSEC", "0", "EOF"]
-    return "\n".join(out) + "\n"
+        p = np.asarray(line, float).reshape(-1, 2)
+        if len(p) > 1 and np.array_equal(p[0], p[-1]):
+            p = p[:-1]
+        if len(p) >= 3:
+            loops.append(p)
+    paths = [PolygonPath(p) for p in loops]
+    out = []
+    for i, p in enumerate(loops):
+        depth = sum(1 for j, other in enumerate(paths) if j != i and other.contains_point(p[0]))
+        hole = depth % 2 == 1
+        if (signed_area(p) < 0.0) != hole:
+            p = p[::-1]
+        out.append((p, hole))
+    return out
+
+
+@contextmanager
+def _reproducible_dxf():
+    """ezdxf's fixed metadata while a document is made and written (creation and update
+    dates 2000-01-01, GUIDs of zeros, ezdxf's own stamp a fixed string): the
+    same outline gives the same bytes, so a result written again is the same file."""
+    import ezdxf
+
+    with _DXF_LOCK:
+        previous = ezdxf.options.write_fixed_meta_data_for_testing
+        ezdxf.options.write_fixed_meta_data_for_testing = True
+        try:
+            yield ezdxf
+        finally:
+            ezdxf.options.write_fixed_meta_data_for_testing = previous
+
+
+def dxf_text(polylines):
+    """The outline as DXF R2010 (AC1024) text, units mm ($INSUNITS = 4): one closed
+    LWPOLYLINE per loop, on layer OUTER (outer boundaries, counter-clockwise) or HOLES
+    (clockwise), the drawing's extents set to the outline's (``outline_loops``)."""
+    import io
+
+    loops = outline_loops(polylines)
+    with _reproducible_dxf() as ezdxf:
+        doc = ezdxf.new(DXF_VERSION, setup=False, units=ezdxf.units.MM)
+        doc.header["$MEASUREMENT"] = 1                     # metric
+        doc.layers.add(OUTER_LAYER, color=7)
+        doc.layers.add(HOLES_LAYER, color=1)
+        msp = doc.modelspace()
+        for points, hole in loops:
+            msp.add_lwpolyline(points.tolist(), format="xy", close=True,
+                               dxfattribs={"layer": HOLES_LAYER if hole else OUTER_LAYER})
+        if loops:
+            pts = np.vstack([p for p, _ in loops])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            msp.dxf.extmin = (float(lo[0]), float(lo[1]), 0.0)
+            msp.dxf.extmax = (float(hi[0]), float(hi[1]), 0.0)
+        stream = io.StringIO()
+        doc.write(stream)
+    return stream.getvalue()
 
 
 def svg_text(polylines):
+    """The outline as SVG, one path per loop, in mm with y up as in the drawing.
+
+    Written by hand: it is one element per loop, and svgwrite, the library that would
+    write it, is no longer maintained (its repository is archived)."""
     pts = np.vstack(polylines)
     lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0
     w, h = hi - lo
@@ -75,10 +153,14 @@ def svg_text(polylines):
 
 
 def export_outline(polylines, stem):
-    """The outline as ``<stem>.dxf`` and ``<stem>.svg``; returns the file names."""
-    write_text(f"{stem}.dxf", dxf_text(polylines))
-    write_text(f"{stem}.svg", svg_text(polylines))
-    return [f"{stem}.dxf".rsplit("/", 1)[-1], f"{stem}.svg".rsplit("/", 1)[-1]]
+    """The outline as ``<stem>.dxf`` and ``<stem>.svg``, each written atomically (both texts
+    are made first, so a failure writes neither); returns the two file names."""
+    stem = Path(stem)
+    texts = {stem.with_name(stem.name + ".dxf"): dxf_text(polylines),
+             stem.with_name(stem.name + ".svg"): svg_text(polylines)}
+    for path, text in texts.items():
+        write_text(path, text)
+    return [path.name for path in texts]
 
 
 def rasterise(polylines_mm, mesh):
@@ -140,7 +222,10 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
 
     target = target if hasattr(target, "kind") else KTarget(target)
     t, m = spec.topology, spec.material
-    robot = RobotData.from_spec(spec, lengths)
+    # a probability target counts a robot as failed if either requirement fails: its
+    # verdict on the part reads the plate's compliance too
+    joint = bool(t.vertical_constraint and target.kind == "probability")
+    robot = RobotData.from_spec(spec, lengths, vertical=joint)
     grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
     solid = part_elements(model, blueprint)
     lines = outlines_mm(model.mesh, blueprint)
@@ -150,11 +235,20 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     solid_fine = rasterise(lines, fine_fe.mesh)
     comp_b, _ = fine_fe.analyse(model.simp_weights(solid_fine, 1.0), sensitivities=False)
 
-    def worst(comp):
-        return target.verify(robot, grid, (comp[0, 0], comp[0, 1], comp[1, 1]),
-                             critical)["max_ud_m"]
+    verdicts = {}
 
-    ud_a, ud_b = worst(comp_a), worst(comp_b)
+    def worst(comp, plate=None, weights=None):
+        c = [comp[0, 0], comp[0, 1], comp[1, 1]]
+        if joint:
+            cp, _ = plate.analyse(weights, sensitivities=False)
+            c += [cp[0, 0], cp[0, 1], cp[0, 2], cp[1, 1], cp[1, 2], cp[2, 2]]
+        out = target.verify(robot, grid, c, critical)
+        verdicts[len(verdicts)] = out
+        return {key: value for key, value in out["max_ud_m"].items() if key != "fz"}
+
+    ud_a = worst(comp_a, model.plate() if joint else None, model.simp_weights(solid, 1.0))
+    ud_b = worst(comp_b, model.refined_plate(refine) if joint else None,
+                 model.simp_weights(solid_fine, 1.0))
     h = t.element_size_m
     image = model.mesh.to_image(solid, fill=0.0)
     dmax = int(np.ceil(3 * max(t.min_member_m, t.min_hole_m) / h)) + 2
@@ -189,8 +283,30 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
         "in_plane": max(max(ud_a.values()), max(ud_b.values())) / robot.u_max,
         "vertical": (None if vertical["max_ud_m"] is None
                      else vertical["max_ud_m"] / vertical["limit_m"])}
+    if target.kind == "probability":
+        # the optimiser's sample on the part (the refined mesh): the fraction of robots that
+        # fail each requirement, over the target failure probability
+        fine = verdicts[1]
+        n = fine["samples"]
+        section["probability"] = {
+            "samples": n, "p_fail": target.p_fail, "p_design": target.p_design,
+            "quantile": fine["quantile"],
+            "failures": fine["sample_failures"],
+            "failures_by_requirement": fine["sample_failures_by_requirement"],
+            "satisfied_same_mesh": verdicts[0]["satisfied"],
+            "satisfied_refined_mesh": fine["satisfied"]}
+        section["utilisation"] = {
+            name: fine["sample_failures_by_requirement"].get(name, 0) / n / target.p_fail
+            for name in ("in_plane", "vertical")}
+        if joint:
+            section["utilisation"]["either"] = fine["sample_failures"] / n / target.p_fail
+            vertical["max_ud_m"] = fine["max_ud_m"]["fz"]
+            # the vertical requirement alone: its own (1 - p') quantile within its limit
+            vertical["satisfied"] = bool(vertical["max_ud_m"] <= vertical["limit_m"])
+        section["satisfied"] = bool(verdicts[0]["satisfied"] and fine["satisfied"])
     section["binding"] = binding(section, h)
-    if t.vertical_constraint and vertical["satisfied"] is not None:
+    if t.vertical_constraint and vertical["satisfied"] is not None and \
+            target.kind == "k":
         # the vertical requirement is a constraint of the design: the part must meet it too
         section["satisfied"] = bool(section["satisfied"] and vertical["satisfied"])
     return section, solid, lines
@@ -224,8 +340,12 @@ def binding(section, h):
     """The requirements that size the part: a stiffness requirement the part uses to at
     least ``BINDING_UTILISATION`` of its limit, and the member size where the thinnest
     member is within one element of the request."""
+    # a probability design holds its sample's failures at p' = design_fraction * p_fail: a
+    # requirement binds there when its own failures are most of them
+    prob = section.get("probability")
+    level = BINDING_UTILISATION * (1.0 if prob is None else prob["p_design"] / prob["p_fail"])
     out = [name for name, value in section["utilisation"].items()
-           if value is not None and value >= BINDING_UTILISATION]
+           if value is not None and value >= level and name != "either"]
     member = section["min_member_m"]
     if member is not None and member <= section["requested_min_member_m"] + h + 1e-12:
         out.append("member_size")
@@ -244,8 +364,14 @@ def binding_text(section):
              "member_size": "its minimum member"}
     sized = " and ".join(words[b] for b in section["binding"]) or "no requirement"
     missed = [name.replace("_", "-") for name, value in use.items()
-              if value is not None and value > 1.0]
+              if value is not None and value > 1.0 and name != "either"]
     verdict = (f"the part misses its {' and '.join(missed)} requirement" if missed else
                f"the part is sized by {sized}")
+    prob = section.get("probability")
+    if prob is not None:
+        shares = ", ".join(f"{name.replace('_', '-')} {value * 100:.0f} %"
+                           for name, value in use.items() if value is not None)
+        return (f"{verdict} (failures of the optimiser's {prob['samples']} robots over "
+                f"p_fail = {prob['p_fail']:g}: {shares})")
     return f"{verdict} ({sag}; in-plane uses {use['in_plane'] * 100:.0f} %)"
 

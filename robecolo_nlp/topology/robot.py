@@ -4,6 +4,10 @@ The topology problem sees the robot through the link's three compliance
 numbers c = (cxx, cxy, cyy) at unit modulus: at every configuration the leg
 terms a_i are linear in c (``model.stiffness.leg_geometry``), and u_d = E|u| +
 k sigma|u| follows from the Taylor moments (``model.stiffness``).
+
+Optional joint and drive springs (``model.joints``, ``RobotData.joints``; None: the ideal
+joints) add a series compliance s_i to each leg that the wood's moduli do not scale; with
+them off every number is the one of the ideal-joint model, computed by the same code.
 """
 from __future__ import annotations
 
@@ -14,8 +18,10 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SolveError
+from ..model.joints import JointReliabilityModel, JointStiffness
+from ..model.joints import deflection as joint_deflection
 from ..model.kinematics import posture
-from ..model.stiffness import DistalLink, ReliabilityModel, leg_geometry
+from ..model.stiffness import DistalLink, ReliabilityModel, deflection, leg_geometry
 from ..model.vertical import VerticalRobot
 from ..model.vertical import geometry as vertical_geometry
 
@@ -87,10 +93,16 @@ class RobotData:
     #: the vertical requirement (``model.vertical``): its rows follow the in-plane loads'
     #: (load index len(loads)) and read the plate's six numbers c[3:9]; None: in-plane only
     vertical: VerticalRobot | None = None
+    #: joint and drive springs in series with the legs (``model.joints``); None: ideal joints
+    joints: JointStiffness | None = None
 
     @classmethod
-    def from_spec(cls, spec, lengths: Lengths, vertical=False):
+    def from_spec(cls, spec, lengths: Lengths, vertical=False, joints="spec"):
+        """``joints``: "spec" (the spec's ``joints`` table where it is enabled, else None),
+        None (ideal joints) or a ``JointStiffness``."""
         t, m, req = spec.topology, spec.material, spec.requirements
+        if isinstance(joints, str):
+            joints = JointStiffness.from_spec(spec)
         distal = DistalLink(spec.robot.distal_diameter_m, t.distal_wall_thickness_m)
         return cls(lengths, distal, lengths.l2 / distal.area,
                    distal.mass(lengths.l2, m.density_kg_m3),
@@ -100,8 +112,35 @@ class RobotData:
                    spec.robot.mode_signs, t.proximal_2_mirrored,
                    VerticalRobot.from_spec(spec, lengths, fz=req.vertical_load_N,
                                            u_max=req.u_z_max_m,
-                                           shear_ratio=m.distal_shear_ratio)
-                   if vertical else None)
+                                           shear_ratio=m.distal_shear_ratio, joints=joints)
+                   if vertical else None, joints)
+
+    def joint_series(self, grid: WorkspaceGrid):
+        """(s_1, s_2) (m/N) of the joint springs at the grid's configurations (None: ideal
+        joints)."""
+        if self.joints is None:
+            return None
+        return self.joints.leg_series(grid.posture, self.lengths.l1)
+
+    @property
+    def joint_reliability(self):
+        """The Taylor moments with the springs' share (built once; None: ideal joints)."""
+        if self.joints is None:
+            return None
+        if "_joint_reliability" not in self.__dict__:
+            r = self.reliability
+            self.__dict__["_joint_reliability"] = JointReliabilityModel(r.e_mean, r.e_std,
+                                                                        r.route)
+        return self.__dict__["_joint_reliability"]
+
+    def nominal_deflection(self, grid: WorkspaceGrid, c1, force, moduli=None):
+        """(u_x, u_y) (m) at the grid's configurations for the force (f_x, f_y) at C, every
+        modulus at its mean (or ``moduli``, four numbers); c1 = (cxx, cxy, cyy) at unit E."""
+        a = grid.leg_terms(np.asarray(c1, float)[:3])
+        e = (self.reliability.e_mean,) * 4 if moduli is None else tuple(moduli)
+        if self.joints is None:
+            return deflection(grid.posture, a, self.b, e, force)
+        return joint_deflection(grid.posture, a, self.b, self.joint_series(grid), e, force)
 
     @property
     def load_labels(self):
@@ -120,9 +159,14 @@ class RobotData:
         (columns); c1 = (cxx, cxy, cyy) and, with the vertical requirement, the plate's six
         numbers after them."""
         a1, a2 = grid.leg_terms(np.asarray(c1, float)[:3])
+        series = self.joint_series(grid)
         out = []
         for f in self.loads:
-            mean, std = self.reliability.evaluate(a1, a2, self.b, grid.units, f)
+            if series is None:
+                mean, std = self.reliability.evaluate(a1, a2, self.b, grid.units, f)
+            else:
+                mean, std = self.joint_reliability.evaluate(a1, a2, self.b, grid.units, f,
+                                                            series)
             out.append(mean + k * std)
         if self.vertical is not None:
             out.append(self.vertical.ud_grid(np.asarray(c1, float)[3:9],
@@ -166,12 +210,14 @@ class RobotData:
         forces = np.array([self.loads[li] for _, li in critical], float).T.reshape(2, -1)
         m = cols.size
         rows = self.row_function(k, margin).map(max(m, 1))
+        series = self.joint_series(grid)
+        extra = () if series is None else (np.vstack([series[0][cols], series[1][cols]]),)
 
         def evaluate(c):
             if m == 0:
                 return np.zeros(0), np.zeros((0, 3))
             a = np.einsum("ikq,k->iq", coef, np.asarray(c, float).ravel())
-            g, dg_da = rows(a, units, forces)
+            g, dg_da = rows(a, units, forces, *extra)
             dg_da = np.asarray(dg_da).reshape(m, 2)
             return (np.asarray(g).ravel(),
                     dg_da[:, :1] * coef[0].T + dg_da[:, 1:] * coef[1].T)
@@ -187,21 +233,29 @@ class RobotData:
         """CasADi (a (2), u (4), f (2)) -> (g, dg/da (1 x 2)) of one configuration and
         load: g = (u_d^2 - u_lim^2) / u_lim^2, u_d = E|u| + k sigma|u| (Taylor moments),
         u_lim = ``u_limit(margin)``; built once per (k, margin), common subexpressions
-        merged."""
+        merged.  With joint springs a fourth input, s (2): the legs' series share."""
         cache = self.__dict__.setdefault("_row_functions", {})
         key = (float(k), float(margin))
         if key not in cache:
             a, u, f = ca.SX.sym("a", 2), ca.SX.sym("u", 4), ca.SX.sym("f", 2)
             u_lim = self.u_limit(margin)
-            mean, std = self.reliability.moments(a, self.b, u, f)
+            if self.joints is None:
+                inputs, names = [a, u, f], ["a", "u", "f"]
+                mean, std = self.reliability.moments(a, self.b, u, f)
+            else:
+                s = ca.SX.sym("s", 2)
+                inputs, names = [a, u, f, s], ["a", "u", "f", "s"]
+                mean, std = self.joint_reliability.moments(a, self.b, u, f, s)
             ud = mean + k * std
             g = ca.cse((ud ** 2 - u_lim ** 2) / u_lim ** 2)
-            cache[key] = ca.Function("g_row", [a, u, f], [g, ca.cse(ca.jacobian(g, a))],
-                                     ["a", "u", "f"], ["g", "dg_da"])
+            cache[key] = ca.Function("g_row", inputs, [g, ca.cse(ca.jacobian(g, a))],
+                                     names, ["g", "dg_da"])
         return cache[key]
 
     def __getstate__(self):
-        # the row functions are rebuilt where they are needed (process runners)
+        # the row functions (and the springs' moments) are rebuilt where they are needed
+        # (process runners)
         state = dict(self.__dict__)
         state.pop("_row_functions", None)
+        state.pop("_joint_reliability", None)
         return state

@@ -15,6 +15,8 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SolveError, check_interrupt
+from ..model.vertical import ENTRIES
+from ..progress import info
 from ..solvers.config import merged
 from ..solvers.drivers import StopRule, make_driver
 from ..threads import blas_threads
@@ -65,7 +67,7 @@ GEOMETRIC_BETA = 32.0
 
 
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
-                   log=print, warm=None):
+                   log=info, warm=None):
     """Solve problem 2 for one reliability target (``_solve_topology``), with numpy's BLAS
     limited to ``topology.blas_threads`` threads (``robecolo_nlp.threads``)."""
     with blas_threads(spec.topology.blas_threads):
@@ -77,68 +79,108 @@ def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=No
 
 
 def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
-                    log=print, warm=None):
+                    log=info, warm=None):
     """Solve problem 2 for one reliability target; returns a TopologyResult (raises SolveError).
 
     ``k``: a number (the paper's eq. 10 with that k) or a target of ``targets``
     (``KTarget``, ``ProbabilityTarget``).
 
     Continuation over (penalty, beta) stages (``continuation_stages``); then the
-    whole verification grid is checked for the eroded design and violators join
+    whole verification grid is checked for the constraint design and violators join
     q* (exchange) until it passes or ``max_exchange_rounds`` is reached.
     ``warm`` (a previous TopologyResult's ``warm_start``) reruns the stages with
     beta >= its ``beta`` (``topology.warm_start_beta``) from its design at that
     beta, with its critical configurations; its multipliers are used only with
     ``topology.warm_start_multipliers``.
     """
-    driver = make_driver(solver_config, "topology")
-    target = k if hasattr(k, "kind") else KTarget(k)
-    k = target.k if target.kind == "k" else None
-    label = target.label
-    t_all = time.perf_counter()
-    t = spec.topology
-    model = model or LinkDesignModel(spec, lengths.l1)
-    # the vertical requirement's rows (E|w| + k sigma|w| <= u_z_max, docs/MODEL.md section
-    # 18) join the k target's; the probability target reports it on the part only
-    vertical = bool(t.vertical_constraint and target.kind == "k")
-    robot = RobotData.from_spec(spec, lengths, vertical=vertical)
-    # the stiffness rows hold for the cut design, about the blueprint: its minimum member
-    # and hole are kept by the geometric rows (docs/MODEL.md section 19) from
-    # topology.geometric_beta_min on; the eroded design keeps them by itself
-    # (with a k target: the probability target's single quantile row did not recover from
-    # the rows' violation at their first stage, 4 mm: max g 3.2 after 200 iterations, and
-    # without them its cut design stayed grey, M_nd 8.8 %, and its part fell apart; it
-    # holds for the eroded design, which keeps the length scale by itself)
-    design = model.constraint_design
-    if design == "cut" and target.kind != "k":
-        design = "eroded"
-    geometric = (GeometricConstraints.for_model(model, indicator_beta_min=GEOMETRIC_BETA)
-                 if design == "cut" else None)
-    grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
-    stages = continuation_stages(t)
-    if warm is not None:
-        # from the previous k's design at the warm-start sharpness: at the final beta the
-        # projection leaves gradients only on the boundary, and the design cannot move
-        stages = [st for st in stages if st[1] >= warm["beta"]] or stages[-1:]
+    run = TopologySolve(spec, lengths, k, solver_config, model, rho0, log, warm)
+    stages = run.stages
+    for rnd in range(spec.topology.max_exchange_rounds + 1):
+        for stage, (p, beta) in enumerate(stages):
+            run.solve_stage(rnd, stage, p, beta, last=stage == len(stages) - 1)
+        stages = run.stages[-1:]   # later rounds: the final stage only
+        if run.verify_and_exchange():
+            break
+    return run.result()
 
-    coarse = model.continuation_cell_elements(t.filter_radius_per_design_cell)
 
-    def cells_of(stage, n_stages):
+class TopologySolve:
+    """One topology solve, in its named steps: set-up (the robot, the design the
+    constraints hold for, the start point and q*), ``solve_stage`` (one continuation
+    stage: the NLP at its (penalty, beta), the feasible start, the solver call), the
+    verification on the whole grid with the exchange of q* (``verify_and_exchange``), and
+    the result with its part (``result``)."""
+
+    def __init__(self, spec, lengths, k, solver_config, model=None, rho0=None, log=info,
+                 warm=None):
+        self.t_all = time.perf_counter()
+        self.spec, self.lengths, self.solver_config = spec, lengths, solver_config
+        self.log, self.warm, self.rho0 = log, warm, rho0
+        self.driver = make_driver(solver_config, "topology")
+        self.target = target = k if hasattr(k, "kind") else KTarget(k)
+        self.k = target.k if target.kind == "k" else None
+        self.label = target.label
+        self.t = t = spec.topology
+        self.model = model = model or LinkDesignModel(spec, lengths.l1)
+        # the vertical requirement (docs/MODEL.md section 18) joins the design: rows
+        # E|w| + k sigma|w| <= u_z_max for a k target; for a probability target a robot
+        # fails if either requirement fails (its quantile row reads both)
+        self.vertical = bool(t.vertical_constraint)
+        self.robot = RobotData.from_spec(spec, lengths, vertical=self.vertical)
+        # the stiffness rows hold for the cut design, about the blueprint: its minimum
+        # member and hole are kept by the geometric rows (docs/MODEL.md section 19) from
+        # topology.geometric_beta_min on; the eroded design keeps them by itself
+        self.design = model.constraint_design
+        self.geometric = (GeometricConstraints.for_model(model, indicator_beta_min=GEOMETRIC_BETA)
+                          if self.design == "cut" else None)
+        self.grid = WorkspaceGrid.build(lengths, t.verify_grid, self.robot.working_mode,
+                                        self.robot.mirrored)
+        stages = continuation_stages(t)
+        if warm is not None:
+            # from the previous k's design at the warm-start sharpness: at the final beta
+            # the projection leaves gradients only on the boundary, and the design cannot
+            # move
+            stages = [st for st in stages if st[1] >= warm["beta"]] or stages[-1:]
+        self.stages = stages
+        self.coarse = model.continuation_cell_elements(t.filter_radius_per_design_cell)
+        self.cells = model.use_design_cells(self._cells_of(len(stages) == 1))
+        if warm is not None:   # a warm start's x is an active-element field (``x_warm``)
+            x = np.clip(self.cells.of_active(warm["x"]), 0.0, 1.0)
+        elif rho0 is not None:
+            x = np.clip(model.design_of(rho0), 0.0, 1.0)
+        else:
+            x = np.full(model.n_design, t.initial_density)
+        self.const = self.robot.m2 * lengths.l1 ** 2
+        self.zz1_full = float(model.element_inertia.sum())
+        self.fe0 = dict(model.fe.stats)
+        self.plate0 = dict(model.plate().stats) if self.vertical else None
+        # stage 0 starts inside IPOPT's unmoved box (below) and on the point q* is chosen
+        # at: the design model keeps that evaluation
+        self.x = _inside(x, self.driver.unmoved_start(_stage_defaults(
+            self._scaled(model.n_design)[3], False, _primal(0, 0, warm, rho0))))
+        c0, _, _ = model.compliance(self.x, stages[0][0], stages[0][1], plate=self.vertical,
+                                    design=self.design)
+        critical = target.initial_critical(self.robot, self.grid, c0)
+        if warm is not None:   # the previous q* first, then whatever this target adds
+            critical = list(dict.fromkeys([tuple(q) for q in warm["critical"]] + critical))
+        self.critical = critical
+        self.history, self.total_iter, self.total_evals = [], 0, 0
+        self.profile = Profile()
+        self.solver_time, self.solver_calls = {}, {}
+        self.lifting = {"s": 0.0, "fe_solves": 0}   # the feasible starts, between solver calls
+        self.status, self.ok, self.sent = "not run", False, {}
+        self.lam = None if warm is None or warm["lam_g"] is None else {
+            "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"],
+            "critical": [tuple(q) for q in warm["critical"]]}
+        self.x_warm, self.beta_warm = self.cells.active_values(self.x), stages[0][1]
+        self.nlp, self.check = None, None
+
+    def _cells_of(self, last):
         """The stage's design cells: c x c elements in the continuation stages, one per
         element in the last (docs/MODEL.md section 10.0.1)."""
-        return 1 if stage == n_stages - 1 else coarse
+        return 1 if last else self.coarse
 
-    cells = model.use_design_cells(cells_of(0, len(stages)))
-    if warm is not None:   # a warm start's x is an active-element field (``x_warm``)
-        x = np.clip(cells.of_active(warm["x"]), 0.0, 1.0)
-    elif rho0 is not None:
-        x = np.clip(model.design_of(rho0), 0.0, 1.0)
-    else:
-        x = np.full(model.n_design, t.initial_density)
-    const = robot.m2 * lengths.l1 ** 2
-    zz1_full = float(model.element_inertia.sum())
-
-    def scaled(nd):
+    def _scaled(self, nd):
         """(scale, g_scale, stop rule, IPOPT's problem defaults) for nd design variables.
 
         Stopping tests use max-norms: scale so that a typical variable's gradient is O(1)
@@ -146,178 +188,196 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
         up to theta_max_fact max(1, theta(x0)) (the sum of the rows' violations; default
         factor 1e4): here the constraint margin in g's units, independent of the mesh
         (docs/MODEL.md section 10); and IPOPT's full steps and KKT refinement."""
+        t = self.t
         g_scale = float(nd)
         rule = StopRule(t.stop_rel_change, t.stop_window, t.constraint_margin, g_scale,
                         divergence=t.divergence_max_g or None)   # 0: no guard
         ipopt = merged(merged({"ipopt": {"theta_max_fact": t.constraint_margin * g_scale}},
                               FULL_STEPS), KKT_REFINEMENT)
-        return nd / zz1_full, g_scale, rule, ipopt
+        return nd / self.zz1_full, g_scale, rule, ipopt
 
-    p_last, b_last = stages[-1]
+    def solve_stage(self, rnd, stage, p, beta, last):
+        """One continuation stage of exchange round ``rnd``: the NLP at (p, beta) on the
+        stage's design cells, from a feasible start, to the stopping rule or the stage's
+        iteration cap; then, between stages, the near-active configurations join q*."""
+        t, model, target, log = self.t, self.model, self.target, self.log
+        robot, grid, critical = self.robot, self.grid, self.critical
+        if self._cells_of(last) != self.cells.c:   # the design on this stage's cells
+            x_active = self.cells.active_values(self.x)
+            self.cells = model.use_design_cells(self._cells_of(last))
+            self.x = self.cells.of_active(x_active)
+        x = self.x
+        scale, g_scale, stop_rule, ipopt_defaults = self._scaled(model.n_design)
+        target.prepare(robot, grid, None, critical)
+        nlp = TopologyNLP(model, robot, grid, critical, target, p, beta,
+                          t.constraint_margin, scale, g_scale, self.const,
+                          profile=self.profile, adaptive=t.hessian == "adaptive",
+                          geometric=self.geometric if beta >= t.geometric_beta_min else None,
+                          design=self.design)
+        self.nlp = nlp
+        start = _warm_multipliers(self.lam, critical, model.n_design) \
+            if self.lam and t.warm_start_multipliers else None
+        # continuation stages only move the design towards the next beta; the last stage is
+        # solved until the stopping rule or the iteration limit
+        cap = t.max_iter_per_stage if last else \
+            min(t.max_iter_continuation_stage, t.max_iter_per_stage)
+        defaults = _stage_defaults(ipopt_defaults, bool(start),
+                                   _primal(rnd, stage, self.warm, self.rho0))
+        # IPOPT would move a start this close to a bound and evaluate the moved point (an FE
+        # solve more): move it first, and keep the lift below the same cap, so that IPOPT
+        # starts on the point the lift evaluated last
+        box = self.driver.unmoved_start(defaults)
+        x = _inside(x, box)
+        # an infeasible start costs IPOPT's full steps ~100 iterations, and can wreck NLopt's
+        # MMA (restore.py): lift it first
+        lift_fe = 0
+        if beta >= t.feasible_start_beta:
+            t_lift, n_lift = time.perf_counter(), nlp.evaluations
+            x, lift = feasible_start(nlp.stiffness_rows(), x, g_scale,
+                                     upper=None if box is None else box[1])
+            lift_fe = nlp.evaluations - n_lift
+            self.lifting["s"] += time.perf_counter() - t_lift
+            self.lifting["fe_solves"] += lift_fe
+        else:
+            lift = None
+        out = self.driver.solve(nlp.as_problem(t.hessian, t.formulation), x, max_iter=cap,
+                                stop_rule=stop_rule, warm=start, defaults=defaults)
+        check_interrupt()
+        _add_solver_time(out, self.solver_time, self.solver_calls)
+        stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
+        if out.info.get("diverged"):
+            # steps taken without a line search ran away (max g / g_scale >
+            # divergence_max_g): the stage ends at its best feasible iterate
+            log(f"    {self.label} round {rnd} p={p:g} beta={beta:g}: diverged after "
+                f"{stage_iterations} it; the stage ends at its best feasible iterate")
+        # (max g at the stage's last iterate: evaluated, no FE solve)
+        if not last and not out.success and cap < t.max_iter_per_stage and \
+                nlp.max_g(np.clip(out.x, 0.0, 1.0)) > t.constraint_margin:
+            # never sharpen an infeasible design: finish this stage first (from inside
+            # IPOPT's unmoved box, so that the start IPOPT evaluates is the one recorded)
+            finish = _stage_defaults(ipopt_defaults, False, True)
+            out = self.driver.solve(nlp.as_problem(t.hessian, t.formulation),
+                                    _inside(out.x, self.driver.unmoved_start(finish)),
+                                    max_iter=t.max_iter_per_stage - cap,
+                                    stop_rule=stop_rule, defaults=finish)
+            _add_solver_time(out, self.solver_time, self.solver_calls)
+            stage_iterations += out.iterations
+            stage_wall += out.wall_s
+            calls.append(out.iterations)
+        x = self.x = np.clip(out.x, 0.0, 1.0)
+        if rnd == 0 and beta <= t.warm_start_beta:
+            self.x_warm, self.beta_warm = self.cells.active_values(x), beta
+        self.status, self.ok, self.sent = out.status, out.success, out.options_sent
+        if out.lam_g is not None:
+            self.lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
+        gmax = nlp.max_g(x)
+        self.total_iter += stage_iterations
+        self.total_evals += nlp.evaluations
+        designs = model.designs(x, beta)
+        zz = model.inertia(designs.blueprint) + self.const
+        history = self.history
+        history.append({"round": rnd, "penalty": p, "beta": beta, "status": self.status,
+                        "iterations": stage_iterations, "solver_calls": calls,
+                        "wall_s": stage_wall,
+                        "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
+                        "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
+                        "n_critical": len(critical), "fe_solves": nlp.evaluations,
+                        "start_fe_solves": lift_fe, "start_lift": lift,
+                        "design_cell_elements": self.cells.c, "n_design": model.n_design})
+        log(f"    {self.label} round {rnd} p={p:g} beta={beta:g}: {self.status}, "
+            f"{stage_iterations} it, "
+            f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
+            f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "
+            f"{len(critical)} in q*" + (f", start lifted by t = {lift:.3g}" if lift else ""))
+        if not self.ok and gmax > 1e-2 and last:
+            raise SolveError(f"topology {self.label}: design not satisfied: "
+                             f"{self.solver_config.plugin} stopped with {self.status} at an "
+                             f"infeasible design (max g = {gmax:.3g})",
+                             status=self.status, stats={"history": history,
+                                                        "options_sent": self.sent})
+        if not last:
+            # the critical set moves with the design: near-active configurations join q*
+            # between continuation stages (each costs only a small robot model)
+            critical += target.near_active(robot, grid, nlp.compliance_at(x), critical,
+                                           t.critical_per_round, t.critical_band)
 
-    fe0 = dict(model.fe.stats)
-    plate0 = dict(model.plate().stats) if vertical else None
-    # stage 0 starts inside IPOPT's unmoved box (below) and on the point q* is chosen at:
-    # the design model keeps that evaluation
-    x = _inside(x, driver.unmoved_start(_stage_defaults(scaled(model.n_design)[3], False,
-                                                        _primal(0, 0, warm, rho0))))
-    c0, _, _ = model.compliance(x, stages[0][0], stages[0][1], plate=vertical, design=design)
-    critical = target.initial_critical(robot, grid, c0)
-    if warm is not None:   # the previous q* first, then whatever this target adds
-        critical = list(dict.fromkeys([tuple(q) for q in warm["critical"]] + critical))
-    history, total_iter, total_evals = [], 0, 0
-    profile = Profile()
-    solver_time, solver_calls = {}, {}
-    lifting = {"s": 0.0, "fe_solves": 0}   # the feasible starts, between the solver calls
-    status, ok, sent = "not run", False, {}
-    lam = None if warm is None or warm["lam_g"] is None else {
-        "lam_x0": warm["lam_x"], "lam_g0": warm["lam_g"],
-        "critical": [tuple(q) for q in warm["critical"]]}
-    x_warm, beta_warm = cells.active_values(x), stages[0][1]
-    for rnd in range(t.max_exchange_rounds + 1):
-        for stage, (p, beta) in enumerate(stages):
-            if cells_of(stage, len(stages)) != cells.c:   # the design on this stage's cells
-                x_active = cells.active_values(x)
-                cells = model.use_design_cells(cells_of(stage, len(stages)))
-                x = cells.of_active(x_active)
-            scale, g_scale, stop_rule, ipopt_defaults = scaled(model.n_design)
-            target.prepare(robot, grid, None, critical)
-            nlp = TopologyNLP(model, robot, grid, critical, target, p, beta,
-                              t.constraint_margin, scale, g_scale, const, profile=profile,
-                              adaptive=t.hessian == "adaptive",
-                              geometric=geometric if beta >= t.geometric_beta_min else None,
-                              design=design)
-            start = _warm_multipliers(lam, critical, model.n_design) \
-                if lam and t.warm_start_multipliers else None
-            last = stage == len(stages) - 1
-            # continuation stages only move the design towards the next beta; the last
-            # stage is solved until the stopping rule or the iteration limit
-            cap = t.max_iter_per_stage if last else \
-                min(t.max_iter_continuation_stage, t.max_iter_per_stage)
-            defaults = _stage_defaults(ipopt_defaults, bool(start),
-                                       _primal(rnd, stage, warm, rho0))
-            # IPOPT would move a start this close to a bound and evaluate the moved point (an
-            # FE solve more): move it first, and keep the lift below the same cap, so that
-            # IPOPT starts on the point the lift evaluated last
-            box = driver.unmoved_start(defaults)
-            x = _inside(x, box)
-            # an infeasible start costs IPOPT's full steps ~100 iterations, and can wreck
-            # NLopt's MMA (restore.py): lift it first
-            lift_fe = 0
-            if beta >= t.feasible_start_beta:
-                t_lift, n_lift = time.perf_counter(), nlp.evaluations
-                x, lift = feasible_start(nlp.stiffness_rows(), x, g_scale,
-                                         upper=None if box is None else box[1])
-                lift_fe = nlp.evaluations - n_lift
-                lifting["s"] += time.perf_counter() - t_lift
-                lifting["fe_solves"] += lift_fe
-            else:
-                lift = None
-            out = driver.solve(nlp.as_problem(t.hessian, t.formulation), x, max_iter=cap,
-                               stop_rule=stop_rule, warm=start, defaults=defaults)
-            check_interrupt()
-            _add_solver_time(out, solver_time, solver_calls)
-            stage_iterations, stage_wall, calls = out.iterations, out.wall_s, [out.iterations]
-            if out.info.get("diverged"):
-                # steps taken without a line search ran away (max g / g_scale >
-                # divergence_max_g): the stage ends at its best feasible iterate
-                log(f"    {label} round {rnd} p={p:g} beta={beta:g}: diverged after "
-                    f"{stage_iterations} it; the stage ends at its best feasible iterate")
-            # (max g at the stage's last iterate: evaluated, no FE solve)
-            if not last and not out.success and cap < t.max_iter_per_stage and \
-                    nlp.max_g(np.clip(out.x, 0.0, 1.0)) > t.constraint_margin:
-                # never sharpen an infeasible design: finish this stage first (from inside
-                # IPOPT's unmoved box, so that the start IPOPT evaluates is the one recorded)
-                finish = _stage_defaults(ipopt_defaults, False, True)
-                out = driver.solve(nlp.as_problem(t.hessian, t.formulation),
-                                   _inside(out.x, driver.unmoved_start(finish)),
-                                   max_iter=t.max_iter_per_stage - cap,
-                                   stop_rule=stop_rule, defaults=finish)
-                _add_solver_time(out, solver_time, solver_calls)
-                stage_iterations += out.iterations
-                stage_wall += out.wall_s
-                calls.append(out.iterations)
-            x = np.clip(out.x, 0.0, 1.0)
-            if rnd == 0 and beta <= t.warm_start_beta:
-                x_warm, beta_warm = cells.active_values(x), beta
-            status, ok, sent = out.status, out.success, out.options_sent
-            if out.lam_g is not None:
-                lam = {"lam_x0": out.lam_x, "lam_g0": out.lam_g, "critical": list(critical)}
-            gmax = nlp.max_g(x)
-            total_iter += stage_iterations
-            total_evals += nlp.evaluations
-            designs = model.designs(x, beta)
-            zz = model.inertia(designs.blueprint) + const
-            history.append({"round": rnd, "penalty": p, "beta": beta, "status": status,
-                            "iterations": stage_iterations, "solver_calls": calls,
-                            "wall_s": stage_wall,
-                            "zz1R_kgm2": zz, "zz1R_dilated_kgm2": nlp.zz1R(x),
-                            "grayness_pct": grayness(designs.blueprint), "max_g": gmax,
-                            "n_critical": len(critical), "fe_solves": nlp.evaluations,
-                            "start_fe_solves": lift_fe, "start_lift": lift,
-                            "design_cell_elements": cells.c, "n_design": model.n_design})
-            log(f"    {label} round {rnd} p={p:g} beta={beta:g}: {status}, {stage_iterations} it, "
-                f"{stage_wall:.1f} s, zz1R = {zz:.5f} kg m^2, M_nd = "
-                f"{history[-1]['grayness_pct']:.2f} %, max g = {gmax:+.2e}, "
-                f"{len(critical)} in q*" + (f", start lifted by t = {lift:.3g}" if lift else ""))
-            if not ok and gmax > 1e-2 and last:
-                raise SolveError(f"topology {label}: design not satisfied: {solver_config.plugin} "
-                                 f"stopped with {status} at an infeasible design "
-                                 f"(max g = {gmax:.3g})",
-                                 status=status, stats={"history": history,
-                                                       "options_sent": sent})
-            if stage < len(stages) - 1:
-                # the critical set moves with the design: near-active configurations join
-                # q* between continuation stages (each costs only a small robot model)
-                critical += target.near_active(robot, grid, nlp.compliance_at(x), critical,
-                                               t.critical_per_round, t.critical_band)
-        stages = [(p_last, b_last)]  # later rounds: the final stage only
-        c_now = nlp.compliance_at(x)
-        check = target.verify(robot, grid, c_now, critical)
+    def verify_and_exchange(self):
+        """The whole grid checked for the constraint design; True when it passes (or
+        nothing can join q*), else the violators join q* for another round."""
+        robot, grid, critical = self.robot, self.grid, self.critical
+        c_now = self.nlp.compliance_at(self.x)
+        self.check = check = self.target.verify(robot, grid, c_now, critical)
         if check["satisfied"]:
-            break
-        new = target.violators(robot, grid, c_now, critical, t.critical_per_round)
-        log(f"    verification: max u_d = {max(check['max_ud_m'].values()) * 1e3:.4f} mm > "
-            f"u_max; {len(new)} configuration(s) join q*")
+            return True
+        new = self.target.violators(robot, grid, c_now, critical, self.t.critical_per_round)
+        self.log(f"    verification: max u_d = {max(check['max_ud_m'].values()) * 1e3:.4f} mm > "
+                 f"u_max; {len(new)} configuration(s) join q*")
         if not new:
-            break
+            return True
         critical += new
-    _, _, comp = model.compliance(x, p_last, b_last, sensitivities=False, design=design)
-    # ``check``: the last exchange round's verdict on this very design (x is unchanged since)
-    verification = {"design": design, "grid": list(t.verify_grid),
-                    "grid_points": int(grid.n), "u_max_m": robot.u_max, **check,
-                    "nlp_margin_rel": t.constraint_margin}
-    wall = time.perf_counter() - t_all
-    fe = {key: model.fe.stats[key] - fe0[key] for key in fe0}
-    plate_fe = None if plate0 is None else {key: model.plate().stats[key] - plate0[key]
-                                            for key in plate0}
-    solver = {"backend": solver_config.backend, "plugin": solver_config.plugin,
-              "status": status, "success": bool(ok and verification["satisfied"]),
-              "converged": bool(ok), "iterations": total_iter, "fe_solves": total_evals,
-              "wall_s": wall, "factorisations": fe["factorisations"],
-              "source": solver_config.source, "options": driver.options, "options_sent": sent,
-              "casadi_version": ca.__version__, "linear_solver": model.fe.linear_solver,
-              "profile": {**_profile(fe, profile, solver_time, wall, total_iter, history,
-                                     lifting, plate_fe),
-                          "solver_call_counts": solver_calls}}
-    if target.kind == "probability":
-        solver["profile"]["probability_constraint"] = dict(target.stats)
-    result = build_result(spec, lengths, model, robot, k, x, b_last, comp, critical, grid,
-                          verification, solver, history, lam)
-    result.extra["reliability"] = target.to_dict()
-    if vertical:   # the vertical requirement's members of q* (load fz)
-        result.extra["critical_vertical"] = [
-            {"x": float(grid.x[i]), "y": float(grid.y[i])} for i, li in critical
-            if li >= len(robot.loads)]
-    result.warm_start["x"], result.warm_start["beta"] = x_warm, beta_warm
-    # the part the workshop cuts, re-analysed: it, not the optimiser's design, is guaranteed
-    section, result.part, result.outline_mm = analyse_part(spec, lengths, model,
-                                                           result.rho_physical, target,
-                                                           critical)
-    result.extra["part"] = section
-    verification["part_satisfied"] = section["satisfied"]
-    solver["success"] = bool(solver["success"] and section["satisfied"])
-    return result
+        return False
+
+    def result(self):
+        """The TopologyResult of the final design, its part analysed."""
+        spec, lengths, t, model, target = self.spec, self.lengths, self.t, self.model, self.target
+        robot, grid, critical, x, design = self.robot, self.grid, self.critical, self.x, \
+            self.design
+        p_last, b_last = self.stages[-1]
+        _, _, comp = model.compliance(x, p_last, b_last, sensitivities=False, design=design)
+        # ``check``: the last exchange round's verdict on this very design (x is unchanged
+        # since)
+        verification = {"design": design, "grid": list(t.verify_grid),
+                        "grid_points": int(grid.n), "u_max_m": robot.u_max, **self.check,
+                        "nlp_margin_rel": t.constraint_margin}
+        wall = time.perf_counter() - self.t_all
+        fe = {key: model.fe.stats[key] - self.fe0[key] for key in self.fe0}
+        plate_fe = None if self.plate0 is None else {
+            key: model.plate().stats[key] - self.plate0[key] for key in self.plate0}
+        cfg = self.solver_config
+        solver = {"backend": cfg.backend, "plugin": cfg.plugin,
+                  "status": self.status, "success": bool(self.ok and verification["satisfied"]),
+                  "converged": bool(self.ok), "iterations": self.total_iter,
+                  "fe_solves": self.total_evals,
+                  "wall_s": wall, "factorisations": fe["factorisations"],
+                  "source": cfg.source, "options": self.driver.options,
+                  "options_sent": self.sent,
+                  "casadi_version": ca.__version__, "linear_solver": model.fe.linear_solver,
+                  "profile": {**_profile(fe, self.profile, self.solver_time, wall,
+                                         self.total_iter, self.history, self.lifting,
+                                         plate_fe),
+                              "solver_call_counts": self.solver_calls}}
+        if target.kind == "probability":
+            solver["profile"]["probability_constraint"] = dict(target.stats)
+        result = build_result(spec, lengths, model, robot, self.k, x, b_last, comp, critical,
+                              grid, verification, solver, self.history, self.lam)
+        result.extra["reliability"] = target.to_dict()
+        if robot.joints is not None:   # the springs the design was solved with
+            result.extra["joints"] = robot.joints.to_dict()
+        if self.vertical:
+            # the constraint design's plate compliance: a Monte Carlo of the design (not of
+            # the part) checks both requirements with it
+            c_all, _, _ = model.compliance(x, p_last, b_last, sensitivities=False,
+                                           plate=True, design=design)
+            result.extra["design_vertical"] = {
+                "design": design, "load_N": robot.vertical.fz, "limit_m": robot.vertical.u_max,
+                "link_compliance": {"entries": dict(zip(ENTRIES, np.asarray(
+                                        c_all[3:9], float).tolist())),
+                                    "dofs": ["w", "theta_x", "theta_y"],
+                                    "units": "m/N, 1/N, rad/(N m) at unit modulus scale"}}
+            # the vertical requirement's members of q* (load fz)
+            result.extra["critical_vertical"] = [
+                {"x": float(grid.x[i]), "y": float(grid.y[i])} for i, li in critical
+                if li >= len(robot.loads)]
+        result.warm_start["x"], result.warm_start["beta"] = self.x_warm, self.beta_warm
+        # the part the workshop cuts, re-analysed: it, not the optimiser's design, is
+        # guaranteed
+        section, result.part, result.outline_mm = analyse_part(spec, lengths, model,
+                                                               result.rho_physical, target,
+                                                               critical)
+        result.extra["part"] = section
+        verification["part_satisfied"] = section["satisfied"]
+        solver["success"] = bool(solver["success"] and section["satisfied"])
+        return result
 
 
 def _primal(rnd, stage, warm, rho0):
@@ -460,7 +520,7 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
                     "critical": [tuple(q) for q in critical]})
 
 
-def solve_k_values(spec, lengths, k_values, solver_config, log=print, model=None):
+def solve_k_values(spec, lengths, k_values, solver_config, log=info, model=None):
     """A sweep of targets (k values, or ``targets`` objects) on one link model
     (``sweep.solve_k_sweep``: each warm-started from the previous design; zz1R
     non-decreasing in the strictness of the target)."""

@@ -29,10 +29,11 @@ from __future__ import annotations
 import time
 
 from ..errors import SolveError
+from ..progress import info
 from .targets import target_of, target_text
 
 
-def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=print, solve=None,
+def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=info, solve=None,
                   monotone=None):
     """Results for ``k_values`` (same order), zz1R non-decreasing in k where it could be made so.
 
@@ -57,7 +58,7 @@ def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=print, solv
     return monotone_pass(results, k_values, spec, lengths, solver_config, model, log, solve)
 
 
-def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=print,
+def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=info,
                   solve=None):
     """The monotone pass over solved ``results`` (one per target of ``k_values``, same order;
     from a warm-started sweep or from independent solves through a runner): returns the

@@ -8,11 +8,13 @@ the configurations that should join the exchange set q*.
 
 * ``KTarget``: the paper's eq. 10, u_d = E|u| + k sigma|u| <= u_max at every
   (configuration, load) of q*, Taylor moments; one row per member of q*.
-* ``ProbabilityTarget``: P(W > u_max) <= p_fail, W the worst |u| over the
-  workspace and both loads for the four random moduli (the event the Monte
-  Carlo checker counts).  One row: a kernel-smoothed (1 - p') quantile of W
-  over a fixed sample of moduli vectors, q(c) <= u_max, with p' =
-  ``design_fraction`` * p_fail (docs/MODEL.md section 15).
+* ``ProbabilityTarget``: P(W > 1) <= p_fail, W the worst ratio of a deflection
+  to its limit over the workspace and the requirements (|u| / u_max for each
+  in-plane load, and |w_C| / u_z_max for the vertical load when the robot has
+  the vertical requirement) for the four random moduli: a robot fails if either
+  requirement fails, the event the Monte Carlo checker counts.  One row: a
+  kernel-smoothed (1 - p') quantile of W over a fixed sample of moduli vectors,
+  q(c) <= 1, with p' = ``design_fraction`` * p_fail (docs/MODEL.md section 15).
 """
 from __future__ import annotations
 
@@ -24,10 +26,14 @@ from scipy.optimize import brentq
 from scipy.special import ndtr
 
 from ..model.moduli import ModuliLaw
+from ..model.vertical import _form_ww, adjugate, leg_compliances
 from .nlp import worst_configurations
 
 #: relative change of c (max-norm) after which a stage screens the sample again
 RESCREEN_CHANGE = 0.02
+#: the quantile's gradient reads the robots within this many bandwidths of it: the kernel
+#: weight of the others is below exp(-12^2 / 2) = 5e-32 of the largest
+GRADIENT_BAND = 12.0
 
 
 class KTarget:
@@ -95,7 +101,8 @@ def sampled_deflections(robot, grid, configs, c, e, gradient=False):
     """|u| (S, Q) of S sampled robots (moduli e, (4, S)) at Q (configuration, load) pairs,
     and with ``gradient`` d|u|/dc (S, Q, 3).
 
-    u = K^-1 f, K = sum_i k_i n_i n_i^T, k_i = 1 / (a_i / E_p,i + b / E_d,i), a_i = coef_i . c:
+    u = K^-1 f, K = sum_i k_i n_i n_i^T, k_i = 1 / (a_i / E_p,i + b / E_d,i + s_i), a_i =
+    coef_i . c, s_i the joint springs' series compliance (0: ideal joints):
     d|u|/dc = sum_i (k_i^2 / E_p,i) (n_i . v)(n_i . u) / |u| coef_i with v = K^-1 u.
     """
     cols = np.array([j for j, _ in configs], int)
@@ -105,8 +112,10 @@ def sampled_deflections(robot, grid, configs, c, e, gradient=False):
     n1 = grid.units[0:2, cols]                                                # (2, Q)
     n2 = grid.units[2:4, cols]
     ep1, ep2, ed1, ed2 = (e[i][:, None] for i in range(4))                    # (S, 1)
-    k1 = 1.0 / (a[0] / ep1 + robot.b / ed1)                                   # (S, Q)
-    k2 = 1.0 / (a[1] / ep2 + robot.b / ed2)
+    series = robot.joint_series(grid)   # the joint springs' s_i, not scaled by the moduli
+    s1, s2 = (0.0, 0.0) if series is None else (series[0][cols], series[1][cols])
+    k1 = 1.0 / (a[0] / ep1 + robot.b / ed1 + s1)                              # (S, Q)
+    k2 = 1.0 / (a[1] / ep2 + robot.b / ed2 + s2)
     kxx = k1 * n1[0] ** 2 + k2 * n2[0] ** 2
     kxy = k1 * n1[0] * n1[1] + k2 * n2[0] * n2[1]
     kyy = k1 * n1[1] ** 2 + k2 * n2[1] ** 2
@@ -123,6 +132,97 @@ def sampled_deflections(robot, grid, configs, c, e, gradient=False):
     w2 = k2 * k2 / ep2 * (n2[0] * vx + n2[1] * vy) * (n2[0] * ux + n2[1] * uy) / norm
     grad = w1[..., None] * coef[0].T[None] + w2[..., None] * coef[1].T[None]   # (S, Q, 3)
     return norm, grad
+
+
+def _symmetric_form(m, v):
+    """v^T M v for a symmetric 3x3 M given by its six entries (arrays broadcast)."""
+    return (m[0] * v[0] * v[0] + m[3] * v[1] * v[1] + m[5] * v[2] * v[2]
+            + 2.0 * (m[1] * v[0] * v[1] + m[2] * v[0] * v[2] + m[4] * v[1] * v[2]))
+
+
+def _product(m, v):
+    """M v for a symmetric 3x3 M given by its six entries and a 3-vector v."""
+    return (m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
+            m[1] * v[0] + m[3] * v[1] + m[4] * v[2],
+            m[2] * v[0] + m[4] * v[1] + m[5] * v[2])
+
+
+def sampled_vertical(vertical, geom, c1, e, gradient=False):
+    """|w_C| (S, Q) of S sampled robots (moduli e, (4, S)) at Q configurations (``geom``:
+    the (8, Q) numbers of ``model.vertical.GEOMETRY``), and with ``gradient`` d|w_C|/dc1
+    (S, Q, 6), c1 the link's six plate numbers at unit modulus.
+
+    |w_C| = |F_z| e^T S e, S = (K_1 + K_2)^-1 = C_1 (C_1 + C_2)^-1 C_2, K_i = C_i^-1,
+    C_i = P_i(c1) / E_p,i + D_i / E_d,i with P_i linear in c1 (one 3x3 inverse, as
+    ``model.vertical.compliance_ww``).  dS = S K_i dC_i K_i S, so d|w_C|/dc1_m =
+    |F_z| sum_i (v_i^T P_i(e_m) v_i) / E_p,i with v_1 = K_1 S e = (C_1 + C_2)^-1 C_2 e and
+    v_2 = (C_1 + C_2)^-1 C_1 e."""
+    geom = [np.asarray(g, float).ravel() for g in np.asarray(geom, float).reshape(8, -1)]
+    terms = tuple(float(t) for t in vertical.terms)
+    springs = vertical.joint_terms
+    legs = leg_compliances(geom, tuple(float(v) for v in np.ravel(c1)), terms,
+                           vertical.mirrored, springs)
+    ep1, ep2, ed1, ed2 = (1.0 / e[i][:, None] for i in range(4))            # (S, 1)
+    c_1 = tuple(p * ep1 + d * ed1 for p, d in zip(*legs[0][:2]))
+    c_2 = tuple(p * ep2 + d * ed2 for p, d in zip(*legs[1][:2]))
+    if springs is not None:   # the joints' share J_i, not scaled by the moduli
+        c_1 = tuple(c + j for c, j in zip(c_1, legs[0][2]))
+        c_2 = tuple(c + j for c, j in zip(c_2, legs[1][2]))
+    adj, det = adjugate(tuple(a + b for a, b in zip(c_1, c_2)))
+    fz = abs(vertical.fz)
+    norm = fz * _form_ww(c_1, adj, c_2) / det
+    if not gradient:
+        return norm
+    v_1 = tuple(x / det for x in _product(adj, (c_2[0], c_2[1], c_2[2])))
+    v_2 = tuple(x / det for x in _product(adj, (c_1[0], c_1[1], c_1[2])))
+    grad = np.empty(norm.shape + (6,))
+    for m in range(6):
+        unit = tuple(1.0 if i == m else 0.0 for i in range(6))
+        (p_1, _), (p_2, _) = (leg[:2] for leg in leg_compliances(geom, unit, terms,
+                                                                 vertical.mirrored))
+        grad[..., m] = fz * (ep1 * _symmetric_form(p_1, v_1) + ep2 * _symmetric_form(p_2, v_2))
+    return norm, grad
+
+
+def sampled_ratios(robot, grid, configs, c, e, gradient=False):
+    """The ratio of each deflection to its limit, (S, Q), of S sampled robots at the Q
+    (configuration, load) pairs ``configs`` (load index len(robot.loads): the vertical
+    load), and with ``gradient`` its derivative in c (S, Q, len(c)): c = (cxx, cxy, cyy)
+    and, with the vertical requirement, the plate's six numbers after them."""
+    c = np.asarray(c, float).ravel()
+    n_in = len(robot.loads)
+    rows_in = [r for r, (_, li) in enumerate(configs) if li < n_in]
+    rows_v = [r for r, (_, li) in enumerate(configs) if li >= n_in]
+    if rows_v and robot.vertical is None:
+        raise ValueError("sampled_ratios: a vertical configuration for a robot without the "
+                         "vertical requirement")
+    shape = (e.shape[1], len(configs))
+    if not rows_v:   # in-plane only: no copies
+        out = sampled_deflections(robot, grid, configs, c[:3], e, gradient)
+        if not gradient:
+            return out / robot.u_max
+        grad = np.zeros(shape + (c.size,))
+        grad[..., :3] = out[1] / robot.u_max
+        return out[0] / robot.u_max, grad
+    ratio = np.empty(shape)
+    grad = np.zeros(shape + (c.size,)) if gradient else None
+    if rows_in:
+        got = sampled_deflections(robot, grid, [configs[r] for r in rows_in], c[:3], e,
+                                  gradient)
+        if gradient:
+            ratio[:, rows_in] = got[0] / robot.u_max
+            grad[:, rows_in, :3] = got[1] / robot.u_max
+        else:
+            ratio[:, rows_in] = got / robot.u_max
+    geom = grid.vertical_geometry[:, [configs[r][0] for r in rows_v]]
+    got = sampled_vertical(robot.vertical, geom, c[3:9], e, gradient)
+    limit = robot.vertical.u_max
+    if gradient:
+        ratio[:, rows_v] = got[0] / limit
+        grad[:, rows_v, 3:9] = got[1] / limit
+        return ratio, grad
+    ratio[:, rows_v] = got / limit
+    return ratio
 
 
 def smoothed_quantile(w, level_count, h, below=0, dw=None):
@@ -148,7 +248,8 @@ def smoothed_quantile(w, level_count, h, below=0, dw=None):
 
 
 class ProbabilityTarget:
-    """P(worst |u| over the workspace > u_max) <= p_fail, by a smoothed sample quantile.
+    """P(W > 1) <= p_fail, W the worst deflection / its limit over the workspace and the
+    requirements, by a smoothed sample quantile.
 
     The NLP's sample: N = samples_per_failure / p' moduli vectors from the spec's law,
     drawn once with the optimiser's seed (the checker must use another).  Only the
@@ -159,13 +260,15 @@ class ProbabilityTarget:
 
     kind = "probability"
 
-    def __init__(self, p_fail, reliability, law: ModuliLaw, u_max):
+    def __init__(self, p_fail, reliability, law: ModuliLaw):
         self.p_fail = float(p_fail)
         self.p_design = reliability.design_fraction * self.p_fail
         self.n_samples = int(math.ceil(reliability.samples_per_failure / self.p_design))
         self.n_tail = self.p_design * self.n_samples      # expected samples above the level
         self.n_keep = min(self.n_samples, int(math.ceil(reliability.screen_factor * self.n_tail)))
-        self.h = reliability.bandwidth_fraction * u_max
+        # the quantile is of W, the worst deflection over its limit: the bandwidth is a
+        # fraction of the limit whichever requirement is worst
+        self.h = reliability.bandwidth_fraction
         self.seed = reliability.seed
         self.law = law
         self.spec = reliability
@@ -187,8 +290,9 @@ class ProbabilityTarget:
         return {"target": "probability", "p_fail": self.p_fail,
                 "design_fraction": self.spec.design_fraction, "p_design": self.p_design,
                 "samples": self.n_samples, "seed": self.seed, "moduli": self.law.to_dict(),
-                "bandwidth_m": self.h, "screened_samples": self.n_keep,
-                "method": "kernel-smoothed (1 - p') sample quantile of the worst |u| <= u_max"}
+                "bandwidth_rel": self.h, "screened_samples": self.n_keep,
+                "method": "kernel-smoothed (1 - p') sample quantile of W <= 1, W the worst "
+                          "deflection / its limit over the workspace and the requirements"}
 
     @property
     def moduli(self):
@@ -200,8 +304,8 @@ class ProbabilityTarget:
     def _worst_on(self, robot, grid, configs, c, e, chunk=100_000):
         out = np.empty(e.shape[1])
         for s0 in range(0, e.shape[1], chunk):
-            out[s0:s0 + chunk] = sampled_deflections(robot, grid, configs, c,
-                                                     e[:, s0:s0 + chunk]).max(axis=1)
+            out[s0:s0 + chunk] = sampled_ratios(robot, grid, configs, c,
+                                                e[:, s0:s0 + chunk]).max(axis=1)
         return out
 
     def _screen(self, robot, grid, c, configs):
@@ -240,21 +344,30 @@ class ProbabilityTarget:
         return critical + self._tail_configurations(robot, grid, c, critical, per_round=4)
 
     def constraint(self, robot, grid, critical, margin):
-        """c -> (g (1,), dg/dc (1, 3)): g = (q^2 - u_lim^2) / u_lim^2, q the smoothed quantile
-        of the worst |u| over q* of the screened sample."""
-        u_lim = robot.u_limit(margin)
+        """c -> (g (1,), dg/dc (1, len(c))): g = (q^2 - r^2) / r^2, q the smoothed quantile
+        of W over q* of the screened sample, r = 1 - ``margin``."""
+        u_lim = 1.0 - margin
         configs = list(critical)
 
         def evaluate(c):
             if self.__dict__.get("_pending"):
                 self.prepare(robot, grid, c, configs)
             t0 = time.perf_counter()
-            norm, grad = sampled_deflections(robot, grid, configs, c, self._active,
-                                             gradient=True)
+            norm = sampled_ratios(robot, grid, configs, c, self._active)
             arg = norm.argmax(axis=1)
-            rows = np.arange(norm.shape[0])
-            w, dw = norm[rows, arg], grad[rows, arg]
-            q, dq = smoothed_quantile(w, self.level_count, self.h, self._below, dw)
+            w = norm[np.arange(norm.shape[0]), arg]
+            q, _ = smoothed_quantile(w, self.level_count, self.h, self._below)
+            # dq/dc = sum_s phi_s dw_s / sum_s phi_s: only the robots within GRADIENT_BAND
+            # bandwidths of q carry weight (the others' phi < exp(-GRADIENT_BAND^2 / 2))
+            near = np.flatnonzero(np.abs(w - q) <= GRADIENT_BAND * self.h)
+            phi = np.exp(-0.5 * ((q - w) / self.h) ** 2)
+            dq = np.zeros(np.asarray(c).size)
+            for config in np.unique(arg[near]):   # each robot at its own worst configuration
+                s_at = near[arg[near] == config]
+                _, grad = sampled_ratios(robot, grid, [configs[config]], c,
+                                         self._active[:, s_at], gradient=True)
+                dq += phi[s_at] @ grad[:, 0]
+            dq /= phi.sum()
             g = (q * q - u_lim * u_lim) / (u_lim * u_lim)
             self.stats["evaluations"] += 1
             self.stats["evaluate_s"] += time.perf_counter() - t0
@@ -264,21 +377,23 @@ class ProbabilityTarget:
         return evaluate
 
     def _grid_worst(self, robot, grid, c, e, chunk=2000):
-        """Per sample and load: worst |u| over the whole grid, and its configuration."""
-        n_loads = len(robot.loads)
+        """Per sample and load (rows: ``robot.load_labels``): the worst deflection / its limit
+        over the whole grid, and its configuration."""
+        n_loads = len(robot.load_labels)
         worst = np.empty((n_loads, e.shape[1]))
         where = np.empty((n_loads, e.shape[1]), int)
         for li in range(n_loads):
             configs = [(j, li) for j in range(grid.n)]
             for s0 in range(0, e.shape[1], chunk):
-                norm = sampled_deflections(robot, grid, configs, c, e[:, s0:s0 + chunk])
+                norm = sampled_ratios(robot, grid, configs, c, e[:, s0:s0 + chunk])
                 where[li, s0:s0 + chunk] = norm.argmax(axis=1)
                 worst[li, s0:s0 + chunk] = norm.max(axis=1)
         return worst, where
 
     def _tail_configurations(self, robot, grid, c, critical, per_round, u_min=None):
         """Configurations where the tail robots (the screened samples above the level, or
-        above u_min if that is lower) are worst, not yet in q*: the most frequent first."""
+        above u_min, a ratio to the limit, if that is lower) are worst, not yet in q*: the
+        most frequent first."""
         worst, where = self._grid_worst(robot, grid, c, self._active)
         overall = worst.max(axis=0)
         q, _ = smoothed_quantile(overall, self.level_count, self.h, self._below)
@@ -293,12 +408,12 @@ class ProbabilityTarget:
 
     def near_active(self, robot, grid, c, critical, per_round, band):
         return self._tail_configurations(robot, grid, c, critical, per_round,
-                                         u_min=robot.u_max * (1 - band))
+                                         u_min=1.0 - band)
 
     def violators(self, robot, grid, c, critical, per_round):
-        """Called when ``verify`` failed at c: where the robots above u_max are worst."""
+        """Called when ``verify`` failed at c: where the robots above a limit are worst."""
         return self._tail_configurations(robot, grid, c, critical, per_round,
-                                         u_min=robot.u_max * (1 - 1e-12))
+                                         u_min=1.0 - 1e-12)
 
     def verify(self, robot, grid, c, critical=None, max_passes=4):
         key = (np.asarray(c, float).tobytes(), tuple(critical or ()))
@@ -326,26 +441,33 @@ class ProbabilityTarget:
             overall = worst.max(axis=0)
             q, _ = smoothed_quantile(overall, self.level_count, self.h, below)
             load = worst.argmax(axis=0)
-            near = np.flatnonzero(overall >= min(q, robot.u_max) - 5 * self.h)
+            near = np.flatnonzero(overall >= min(q, 1.0) - 5 * self.h)
             new = sorted({(int(where[load[s], s]), int(load[s])) for s in near} - set(configs))
             if not new:
                 break
             configs += new
-        per_load = {f"f{li + 1}": smoothed_quantile(worst[li], self.level_count, self.h,
-                                                    below)[0] for li in range(worst.shape[0])}
-        failures = int(np.count_nonzero(overall > robot.u_max))
+        labels, limits = robot.load_labels, robot.limits
+        # per load: its own (1 - p') quantile, in metres
+        per_load = {name: float(limits[li] * smoothed_quantile(
+            worst[li], self.level_count, self.h, below)[0]) for li, name in enumerate(labels)}
+        failures = int(np.count_nonzero(overall > 1.0))
+        n_in = len(robot.loads)
+        by_requirement = {"in_plane": int(np.count_nonzero(worst[:n_in].max(axis=0) > 1.0))}
+        if robot.vertical is not None:
+            by_requirement["vertical"] = int(np.count_nonzero(worst[n_in] > 1.0))
         dropped = np.ones(w_q.size, bool)
         dropped[keep] = False
         dropped_above = int(np.count_nonzero(w_q[dropped] > q))
         return {
-            "measure": "(1 - p') quantile of the worst |u| over the grid, both loads, "
-                       "of the optimiser's sample (kernel-smoothed)",
-            "quantile_m": q, "max_ud_m": per_load,
+            "measure": "(1 - p') quantile of W, the worst deflection / its limit over the "
+                       "grid and the requirements, of the optimiser's sample (kernel-smoothed)",
+            "quantile": float(q), "max_ud_m": per_load,
             "sample_failures": failures, "sample_failure_fraction": failures / self.n_samples,
+            "sample_failures_by_requirement": by_requirement,
             "p_design": self.p_design, "samples": self.n_samples,
             "screened_samples": int(keep.size), "screening_configurations": len(configs),
             "screening_complete": not new, "dropped_above_quantile": dropped_above,
-            "satisfied": bool(q <= robot.u_max and dropped_above == 0),
+            "satisfied": bool(q <= 1.0 and dropped_above == 0),
         }
 
 
@@ -355,8 +477,7 @@ def make_target(spec, value, kind=None):
     kind = kind or spec.reliability.target
     if kind == "k":
         return KTarget(value)
-    return ProbabilityTarget(value, spec.reliability, ModuliLaw.from_material(spec.material),
-                             spec.requirements.u_max_m)
+    return ProbabilityTarget(value, spec.reliability, ModuliLaw.from_material(spec.material))
 
 
 def target_of(obj):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ..progress import info
 from .targets import target_text
 
 
@@ -45,7 +46,7 @@ def choose(candidates):
     return kept
 
 
-def solve_over_thickness(spec, lengths, k_values, solver_config, solve_values, log=print):
+def solve_over_thickness(spec, lengths, k_values, solver_config, solve_values, log=info):
     """``solve_values(spec_t, lengths, k_values, solver_config, log)`` -> (model, results)
     for each candidate thickness; returns (a model, the kept result per target).
 

@@ -98,14 +98,25 @@ def test_k_and_p_fail_are_exclusive_and_checked(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_probability_design_end_to_end(tmp_path, capsys):
-    """solve-topology --p-fail at 4 mm, then the checker on the eroded design with another
-    seed: within [0.5, 1.3] p by its 95 % interval; on the part: at most p."""
+    """solve-topology --p-fail at 4 mm, then the checker on the design with another seed:
+    within [0.5, 1.3] p by its 95 % interval, both requirements counted; on the part: at
+    most p.  The constraint holds for the eroded design here: on the cut design at 4 mm the
+    minimum member sizes the link and the quantile row is not active (checked fraction
+    0.04 p), so the check of the optimiser's quantile against fresh robots needs a design
+    the row shapes."""
+    from robecolo_nlp.files import shipped_file
+
+    text = shipped_file("problems", "robecolo.toml").read_text()
+    assert 'constraint_design = "cut"' in text
+    spec_path = tmp_path / "eroded.toml"
+    spec_path.write_text(text.replace('constraint_design = "cut"',
+                                      'constraint_design = "eroded"'))
     out = tmp_path / "t.json"
-    assert main(["solve-topology", "--lengths", "paper", "--p-fail", "1e-2",
-                 "--element-size", "0.004", "--out", str(out)]) == 0
+    assert main(["solve-topology", "--spec", str(spec_path), "--lengths", "paper",
+                 "--p-fail", "1e-2", "--element-size", "0.004", "--out", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["k"] is None and data["reliability"]["target"] == "probability"
-    assert data["verification"]["satisfied"] and data["verification"]["quantile_m"] <= 2e-4
+    assert data["verification"]["satisfied"] and data["verification"]["quantile"] <= 1.0
     report = tmp_path / "mc.json"
     assert main(["montecarlo", "--design", str(out), "--compliance", "design",
                  "--json", str(report), "--plot", str(tmp_path / "mc.png")]) == 0

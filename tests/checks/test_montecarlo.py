@@ -225,11 +225,11 @@ def test_vertical_fraction_at_a_quantile_limit():
     assert abs(fresh - (1 - q)) <= 5 * math.sqrt(2 * q * (1 - q) / n)
 
 
-#: keys of the report before the vertical check (other code and tests read them)
+#: the in-plane report's keys (other code and tests read them)
 OLD_KEYS = {"samples", "seed", "grid", "grid_points", "link_compliance_of", "loads", "k",
             "u_max_m", "unacceptable", "fraction", "ci95", "ci_method", "moduli",
             "redrawn_moduli", "truncation", "worst_deflection_m", "mc_wall_s",
-            "bounds_implied_by_k", "paper_table8", "wall_s", "_worst"}
+            "bounds_implied_by_k", "wall_s", "_worst"}
 
 
 def test_without_vertical_data_the_in_plane_check_is_the_report():
@@ -324,3 +324,40 @@ def test_a_broken_vertical_compliance_is_refused(key, value, words):
     result.extra["part"]["vertical"]["link_compliance"]["entries"][key] = value
     with pytest.raises(SpecError, match=words):
         RobotDescription.from_result(result)
+
+
+def test_checker_carries_the_joint_springs():
+    """With springs the checker's worst |u| equals the optimiser's sample path with the
+    same springs (``topology.targets.sampled_deflections``, another formula), and exceeds
+    the ideal joints' robot by robot."""
+    from dataclasses import replace as dc_replace
+
+    from robecolo_nlp.model.joints import JointStiffness
+    from robecolo_nlp.spec import load_spec
+    from robecolo_nlp.topology.robot import Lengths, RobotData, WorkspaceGrid
+    from robecolo_nlp.topology.targets import sampled_deflections
+
+    springs = JointStiffness()
+    ideal = _robot()
+    sprung = dc_replace(ideal, joints=springs)
+    e, _ = sample_moduli(np.random.default_rng(21), 400, E, S)
+    lengths = Lengths(ideal.l0, ideal.l1, ideal.l2, ideal.rectangle, "paper")
+    robot = RobotData.from_spec(load_spec(), lengths, joints=springs)
+    grid = WorkspaceGrid.build(lengths, (41, 11), robot.working_mode, robot.mirrored)
+    ours = worst_deflection(sprung, e, grid.x, grid.y)
+    c = ideal.link_compliance * ideal.modulus_Pa
+    configs = [(j, li) for li in range(2) for j in range(grid.n)]
+    theirs = sampled_deflections(robot, grid, configs, (c[0, 0], c[0, 1], c[1, 1]),
+                                 e).max(axis=1)
+    assert np.allclose(ours, theirs, rtol=1e-10)
+    assert np.all(ours > worst_deflection(ideal, e, grid.x, grid.y))
+
+
+def test_published_counts_come_from_the_reference_only():
+    """No reference: no published column; with the spec's [reference]: its count for k."""
+    from robecolo_nlp.spec import load_spec
+
+    robot = _robot()
+    assert "published" not in run_montecarlo(robot, 2000, seed=4)
+    out = run_montecarlo(robot, 2000, seed=4, reference=load_spec().reference)
+    assert out["published"] == {"unacceptable": 53, "samples": 50_000, "fraction": 53 / 50_000}

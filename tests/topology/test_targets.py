@@ -12,7 +12,8 @@ from robecolo_nlp.model.moduli import ModuliLaw
 from robecolo_nlp.spec import parse_spec
 from robecolo_nlp.topology.robot import Lengths, RobotData, WorkspaceGrid
 from robecolo_nlp.topology.targets import (KTarget, ProbabilityTarget, make_target,
-                                           sampled_deflections, smoothed_quantile, target_tag)
+                                           sampled_deflections, sampled_ratios, sampled_vertical,
+                                           smoothed_quantile, target_tag)
 
 from ..checks.test_montecarlo import _robot
 
@@ -102,7 +103,7 @@ def test_constraint_value_matches_the_checker(setting, law):
     known = np.mean(worst > robot.u_max)
     lo, hi = wilson_interval(int(v["sample_failures"]), target.n_samples)
     assert lo <= known <= hi, (known, lo, hi)
-    above = int(np.count_nonzero(worst > v["quantile_m"]))
+    above = int(np.count_nonzero(worst > v["quantile"] * robot.u_max))
     lo, hi = wilson_interval(above, worst.size)
     assert lo <= target.p_design <= hi
     assert v["dropped_above_quantile"] == 0
@@ -160,7 +161,7 @@ def test_checker_refuses_the_optimisers_seed():
     with pytest.raises(SpecError, match="seed"):
         run_montecarlo(robot, 1000, seed=5)
     out = run_montecarlo(robot, 20_000, seed=6)
-    assert out["target"]["p_fail"] == 1e-2 and "paper_table8" in out
+    assert out["target"]["p_fail"] == 1e-2 and "published" not in out
 
 
 @pytest.mark.parametrize("design", ["eroded", "blueprint"])
@@ -227,3 +228,124 @@ def test_k_target_rows_equal_the_grid_deflections_and_their_derivatives(setting)
     g2, dg2 = KTarget(3.0).constraint(again, grid, critical, margin)(c)
     np.testing.assert_array_equal(g2, g)
     np.testing.assert_array_equal(dg2, dg)
+
+
+# --------------------------------------------------------------------------
+# the probability target with the vertical requirement: a robot fails if either fails
+# --------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def vertical_setting(spec):
+    from ..model.test_vertical import coupled_c1
+
+    robot = RobotData.from_spec(spec, PAPER, vertical=True)
+    grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
+    checker = _robot()
+    c = checker.link_compliance * checker.modulus_Pa
+    # a plate link 7x softer than the 50 mm strip, so that each requirement fails alone
+    # in some robots of a sample
+    c9 = np.array([c[0, 0], c[0, 1], c[1, 1]] + [7.0 * v for v in coupled_c1()])
+    return robot, grid, checker, c9
+
+
+def test_sampled_vertical_equals_the_vertical_model_and_its_derivative(vertical_setting):
+    """|w_C| of sampled robots against ``model.vertical``'s Monte Carlo path (another
+    formula: the blocked linear forms); d|w_C|/dc1 against central differences, whose
+    error floor (steps of 1e-6 relative, O(h^2) and round-off ~1e-10) is far below the
+    1e-6 tolerance."""
+    from robecolo_nlp.model import vertical as vmodel
+
+    robot, grid, _, c9 = vertical_setting
+    e, _ = ModuliLaw("normal", E, S).sample(np.random.default_rng(11), 200)
+    cols = [0, 40, 205, 225, 410, 450]
+    geom = grid.vertical_geometry[:, cols]
+    ours, grad = sampled_vertical(robot.vertical, geom, c9[3:], e, gradient=True)
+    theirs = vmodel.compliance_samples(geom, c9[3:], robot.vertical.terms, e,
+                                       robot.vertical.mirrored) * abs(robot.vertical.fz)
+    assert np.allclose(ours, theirs, rtol=1e-12)
+    for m in range(6):
+        step = 1e-6 * abs(c9[3 + m])
+        up, down = c9[3:].copy(), c9[3:].copy()
+        up[m] += step
+        down[m] -= step
+        fd = (sampled_vertical(robot.vertical, geom, up, e)
+              - sampled_vertical(robot.vertical, geom, down, e)) / (2 * step)
+        assert np.max(np.abs(fd - grad[..., m])) <= 1e-6 * np.abs(grad[..., m]).max()
+
+
+def test_either_requirement_fails_the_robot(vertical_setting, spec):
+    """The target's sample failures equal an independent count: the checker's worst
+    in-plane |u| over u_max or the vertical model's worst |w_C| over u_z_max."""
+    from robecolo_nlp.model import vertical as vmodel
+
+    robot, grid, checker, c9 = vertical_setting
+    _, target = _probability(spec, 0.05, samples_per_failure=100)
+    v = target.verify(robot, grid, c9)
+    e = target.moduli
+    in_plane = worst_deflection(checker, e, grid.x, grid.y) > robot.u_max
+    sag = vmodel.worst_deflection(grid.vertical_geometry, c9[3:], robot.vertical.terms, e,
+                                  robot.vertical.fz, robot.vertical.mirrored)
+    vertical = sag > robot.vertical.u_max
+    by = v["sample_failures_by_requirement"]
+    assert by["in_plane"] == int(in_plane.sum()) and by["vertical"] == int(vertical.sum())
+    assert v["sample_failures"] == int(np.count_nonzero(in_plane | vertical))
+    # the design is chosen so that neither requirement alone explains the failures
+    assert 0 < by["in_plane"] < v["sample_failures"] and 0 < by["vertical"] < v["sample_failures"]
+
+
+def test_probability_row_with_vertical_rows_against_finite_differences(vertical_setting, spec):
+    """dq/dc of the joint quantile row in all nine numbers (three in-plane, six plate),
+    the gradient summed over the robots near the quantile only (GRADIENT_BAND)."""
+    robot, grid, _, c9 = vertical_setting
+    _, target = _probability(spec, 0.05, samples_per_failure=200)
+    critical = [(j, li) for li in range(3) for j in (0, 40, 205, 225, 410, 450)]
+    target.prepare(robot, grid, c9, critical)
+    g = target.constraint(robot, grid, critical, 0.0)
+    value, grad = g(c9)
+    assert grad.shape == (1, 9)
+    for i in range(9):
+        step = 1e-5 * abs(c9[i]) if c9[i] else 1e-5 * abs(c9[0])
+        up, down = c9.copy(), c9.copy()
+        up[i] += step
+        down[i] -= step
+        fd = (g(up)[0][0] - g(down)[0][0]) / (2 * step)
+        # the smoothed quantile is smooth at the bandwidth's scale; 2e-3 as for the
+        # in-plane row (the kernel's curvature at the steps taken)
+        assert grad[0, i] == pytest.approx(fd, rel=2e-3, abs=1e-6 * np.abs(grad).max()), i
+    assert np.abs(grad[0, 3:]).max() > 0 and np.abs(grad[0, :3]).max() > 0
+
+
+def test_sampled_deflections_carry_the_joint_springs(spec, vertical_setting):
+    """With joint and drive springs the sample paths (in-plane and vertical) equal the
+    springs' own deflection models robot by robot, and their gradients stay exact."""
+    from robecolo_nlp.model.joints import JointStiffness
+
+    robot, grid, _, c9 = vertical_setting
+    springs = JointStiffness()
+    sprung = RobotData.from_spec(spec, PAPER, vertical=True, joints=springs)
+    assert sprung.joints is springs and sprung.vertical.joints is springs
+    e, _ = ModuliLaw("normal", E, S).sample(np.random.default_rng(12), 5)
+    configs = [(j, li) for li in range(3) for j in (0, 205, 450)]
+    ours = sampled_ratios(sprung, grid, configs, c9, e)
+    stiff = sampled_ratios(robot, grid, configs, c9, e)
+    assert np.all(ours > stiff)   # springs only add compliance
+    for s in range(e.shape[1]):
+        moduli = tuple(e[:, s])
+        for q, (j, li) in enumerate(configs):
+            if li < 2:
+                ux, uy = sprung.nominal_deflection(grid, c9[:3], sprung.loads[li], moduli)
+                ref = np.hypot(ux[j], uy[j]) / sprung.u_max
+            else:
+                w = sprung.vertical.deflection_grid(c9[3:], grid.vertical_geometry[:, [j]],
+                                                    np.reshape(moduli, (4, 1, 1)))
+                ref = abs(float(np.ravel(w)[0])) / sprung.vertical.u_max
+            assert ours[s, q] == pytest.approx(ref, rel=1e-11)
+    _, grad = sampled_ratios(sprung, grid, configs, c9, e, gradient=True)
+    for i in (0, 2, 3, 6, 8):
+        step = 1e-6 * abs(c9[i])
+        up, down = c9.copy(), c9.copy()
+        up[i] += step
+        down[i] -= step
+        fd = (sampled_ratios(sprung, grid, configs, up, e)
+              - sampled_ratios(sprung, grid, configs, down, e)) / (2 * step)
+        assert np.max(np.abs(fd - grad[..., i])) <= 1e-6 * np.abs(grad).max()

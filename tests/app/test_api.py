@@ -1,0 +1,61 @@
+"""The scripting API (``import robecolo_nlp as rn``): solver settings as names, files, dicts
+or objects; targets by k or p_fail; sweeps with and without a runner; warm starts from a
+result read back from its files."""
+import tomllib
+
+import pytest
+
+import robecolo_nlp as rn
+from robecolo_nlp.files import shipped_file
+
+
+def test_solver_settings_as_name_path_dict_and_object_are_the_same():
+    path = shipped_file("solvers_config", "ipopt.toml")
+    by_name = rn.solver_config("ipopt.toml")
+    by_path = rn.solver_config(str(path))
+    by_dict = rn.solver_config(tomllib.loads(path.read_text()))
+    assert rn.solver_config(by_name) is by_name
+    for other in (by_path, by_dict):
+        assert (other.backend, other.plugin, other.options, other.problems) == \
+            (by_name.backend, by_name.plugin, by_name.options, by_name.problems)
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"solver": {"backend": "casadi", "plugin": "snopt7"}}, "solver.plugin"),
+    ({"options": {}}, "missing \\[solver\\]"),
+    ("no_such_solver", "solver file not found"),
+])
+def test_bad_solver_settings_name_what_is_wrong(settings, message):
+    with pytest.raises(rn.SpecError, match=message):
+        rn.solver_config(settings)
+
+
+def test_bad_targets_and_runners_are_refused(spec):
+    with pytest.raises(rn.SpecError, match="k or p_fail"):
+        rn.solve_topology(spec, "paper", k=3, p_fail=1e-3, element_size=0.008)
+    with pytest.raises(rn.SpecError, match="k_values or p_fail_values"):
+        rn.sweep(spec, "paper", k_values=[2], p_fail_values=[1e-2])
+    with pytest.raises(rn.SpecError, match="runner"):
+        rn.sweep(spec, "paper", k_values=[2], runner=3, element_size=0.008)
+
+
+@pytest.mark.slow
+def test_sweep_serial_runner_and_warm_start_from_a_loaded_result(spec, tmp_path):
+    """A k sweep through the serial runner (independent cold solves) at 4 mm; a loaded
+    result warm-starts a stricter target on the same mesh, and needs fewer iterations than
+    the cold solve of that target (it reruns the final stages only)."""
+    quiet = dict(element_size=0.004, log=lambda *a: None)
+    results = rn.sweep(spec, "paper", k_values=[2, 3], runner="serial", **quiet)
+    assert [r.k for r in results] == [2.0, 3.0]
+    assert all(r.verification["satisfied"] for r in results)
+    path = tmp_path / "k3.json"
+    results[1].write(path)
+    loaded = rn.TopologyResult.load(path)
+    warm = rn.solve_topology(spec, "paper", k=4, warm_start=loaded, **quiet)
+    cold = rn.solve_topology(spec, "paper", k=4, **quiet)
+    assert warm.verification["satisfied"] and cold.verification["satisfied"]
+    assert warm.solver["iterations"] < cold.solver["iterations"]
+    # the same link model is needed: another mesh is refused with the reason
+    with pytest.raises(rn.SpecError, match="elements"):
+        rn.solve_topology(spec, "paper", k=4, warm_start=loaded, element_size=0.008,
+                          log=lambda *a: None)
