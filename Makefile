@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 OUT    ?= results
 
-.PHONY: venv run quick test bench docs clean
+.PHONY: venv run quick test test-quick bench docs clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,10 @@ quick: venv
 
 test: venv
 	$(PY) -m pytest
+
+# the quick tier: no solve above 4 mm, no dask cluster, no cascade (tests marked slow or solve)
+test-quick: venv
+	$(PY) -m pytest -q -m "not slow and not solve"
 
 bench: venv
 	$(PY) benchmarks/run_all.py

@@ -13,8 +13,21 @@ from robecolo_nlp.spec import load_spec
 PAPER_RECTANGLE = {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, "y_max": 0.486}
 
 
+#: fixtures that run a solve (a link-length solve, 4 mm topology solves, the quick cascade,
+#: the prototype's part): a test that uses one is marked ``solve``
+SOLVE_FIXTURES = {"lengths_coarse", "topology_coarse", "quick_run", "design4", "report4"}
+
+
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: takes more than ~5 s; skip with -m 'not slow'")
+    config.addinivalue_line("markers", "solve: runs or reads a solve; make test-quick skips "
+                                       "it with -m 'not slow and not solve'")
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if SOLVE_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.solve)
 
 
 @pytest.fixture(scope="session")

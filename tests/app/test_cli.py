@@ -64,6 +64,7 @@ def test_help_for_every_command():
         assert proc.returncode == 0 and "usage" in proc.stdout
 
 
+@pytest.mark.slow
 def test_api_example_script_runs():
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "api_quick_cascade.py")],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
@@ -71,6 +72,7 @@ def test_api_example_script_runs():
     assert "Monte Carlo:" in proc.stdout and "satisfied True" in proc.stdout
 
 
+@pytest.mark.slow
 def test_help_for_the_new_commands():
     for cmd in ("solve-topology", "montecarlo", "run"):
         proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],
@@ -132,6 +134,7 @@ def test_probability_design_end_to_end(tmp_path, capsys):
     assert "optimiser" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_an_unconverged_topology_solve_is_written_and_exits_3(tmp_path, capsys):
     """A verified design whose solver did not converge (here: no stagnation test, 30
     iterations in the last stage, 4 mm) is written, named with its status, and the command

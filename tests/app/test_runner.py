@@ -12,6 +12,7 @@ CASES = [{"lengths": (0.125, 0.28, 0.4, RECT), "k": k, "element_size": 0.006,
           "solver": "ipopt.toml"} for k in (2.0, 4.0)]
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_matches_serial():
     pytest.importorskip("distributed")
     serial = SerialRunner().map(topology_case, CASES)

@@ -88,6 +88,7 @@ def test_probability_constraint_gradient_against_finite_differences(setting):
     assert np.abs(grad).max() > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["normal", "lognormal"])
 def test_constraint_value_matches_the_checker(setting, law):
     """A design of known failure fraction (the checker, another seed): the target's sample
