@@ -25,7 +25,8 @@ from robecolo_nlp.lengths.solve import solve_lengths
 from robecolo_nlp.solvers.config import load_solver_config
 from robecolo_nlp.spec import load_spec
 from robecolo_nlp.topology.robot import Lengths
-from robecolo_nlp.topology.solve import solve_k_values, solve_topology
+from robecolo_nlp.topology.solve import solve_topology
+from robecolo_nlp.topology.sweep import solve_k_values
 
 PAPER_RECTANGLE = {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, "y_max": 0.486}
 

@@ -64,3 +64,44 @@ def test_every_module_says_what_it_is():
         if path.name != "__main__.py" and (not doc or len(doc.split()) < 3):
             missing.append(path.relative_to(PACKAGE).as_posix())
     assert not missing, missing
+
+
+def _module_edges():
+    """(module, imported module) for every relative import, at the top or inside a
+    function (an import inside a function only hides a cycle)."""
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE.parent).with_suffix("")
+        module = ".".join(rel.parts).removesuffix(".__init__")
+        package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                names = [node.module] if node.module else [a.name for a in node.names]
+                for name in names:
+                    yield module, ".".join(base + [name])
+
+
+def test_no_import_cycle_between_modules():
+    """The imports between modules form no cycle (e.g. part -> result -> part)."""
+    graph = {}
+    modules = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
+               .removesuffix(".__init__") for p in PACKAGE.rglob("*.py")}
+    for source, target in _module_edges():
+        # "from .x import name": the module x, or a package's submodule x
+        if target in modules:
+            graph.setdefault(source, set()).add(target)
+    state, cycles = {}, []
+
+    def visit(node, path):
+        state[node] = "open"
+        for nxt in graph.get(node, ()):
+            if state.get(nxt) == "open":
+                cycles.append(path[path.index(nxt):] + [nxt] if nxt in path else [node, nxt])
+            elif nxt not in state:
+                visit(nxt, path + [nxt])
+        state[node] = "done"
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert not cycles, cycles

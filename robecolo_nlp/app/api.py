@@ -31,7 +31,7 @@ from ..solvers.config import (DEFAULT_SOLVER, DEFAULT_TOPOLOGY_SOLVER, SolverCon
                               load_solver_config, parse_solver_config, validate_options)
 from ..topology.design import LinkDesignModel, with_element_size
 from ..topology.result import TopologyResult
-from ..topology.solve import solve_k_values
+from ..topology.sweep import solve_k_values
 from ..topology.solve import solve_topology as _solve_topology
 from ..topology.sweep import final_design
 from ..topology.targets import KTarget, make_target

@@ -40,7 +40,7 @@ from ..solvers.config import (DEFAULT_SOLVER, DEFAULT_TOPOLOGY_SOLVER, load_solv
 from ..topology.design import with_element_size
 from ..topology.part import binding_text
 from ..topology.result import TopologyResult
-from ..topology.solve import solve_k_values
+from ..topology.sweep import solve_k_values
 from ..topology.targets import spec_targets, target_of, target_tag, target_text
 from . import validate
 from .inputs import lengths_of

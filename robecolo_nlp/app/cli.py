@@ -176,7 +176,7 @@ def topology_paths(out, targets):
 def cmd_solve_topology(args):
     from ..solvers.config import load_solver_config
     from ..topology.design import with_element_size
-    from ..topology.solve import solve_k_values
+    from ..topology.sweep import solve_k_values
     from ..topology.targets import KTarget, make_target, target_tag, target_text
     from .inputs import topology_lengths
     from .plots import link_shapes

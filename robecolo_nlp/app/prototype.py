@@ -165,7 +165,7 @@ def load_part(spec, path):
     """The part of a solve-topology result (its JSON and the NPZ beside it), checked to be
     for the paper's lengths and on the mesh its ``link_domain`` and element size make."""
     from ..topology.fe.mesh import LinkDomain
-    from ..topology.part import outlines_mm
+    from ..topology.outline import outlines_mm
     from ..topology.result import TopologyResult
 
     path = Path(path)
@@ -232,7 +232,7 @@ def link_compliances(spec, shape: PartShape, material_model):
     from ..topology.design import section_of
     from ..topology.fe.link import link_model
     from ..topology.fe.plate import plate_link_model
-    from ..topology.part import rasterise
+    from ..topology.outline import rasterise
 
     m, t = spec.material, spec.topology
     if material_model == "isotropic":

@@ -25,6 +25,7 @@ from ..errors import SpecError
 from ..files import _atomic, read_result, write_json
 from ..model.stiffness import MOMENT_ROUTES
 from ..spec import E_DISTRIBUTIONS, RULES, WORKING_MODES, Table
+from .outline import export_outline
 from .robot import Lengths
 
 WHAT = "a solve-topology result"
@@ -595,7 +596,6 @@ class TopologyResult:
             data.pop("densities_file", None)
         part = data.get("part")
         if part is not None and self.outline_mm is not None:
-            from .part import export_outline
 
             # recorded in the result's own part section too
             part["files"] = export_outline(self.outline_mm, files["dxf"].with_suffix(""))

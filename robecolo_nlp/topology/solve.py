@@ -518,25 +518,3 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
         warm_start={"x": x, "beta": beta, "lam_x": None if lam is None else lam["lam_x0"],
                     "lam_g": None if lam is None else lam["lam_g0"],
                     "critical": [tuple(q) for q in critical]})
-
-
-def solve_k_values(spec, lengths, k_values, solver_config, log=info, model=None):
-    """A sweep of targets (k values, or ``targets`` objects) on one link model
-    (``sweep.solve_k_sweep``: each warm-started from the previous design; zz1R
-    non-decreasing in the strictness of the target)."""
-    from .sweep import solve_k_sweep
-
-    if spec.topology.thickness_candidates_m:
-        from .thickness import solve_over_thickness
-
-        return solve_over_thickness(spec, lengths, k_values, solver_config,
-                                    lambda s, ln, ks, cfg, lg: solve_k_values(s, ln, ks, cfg,
-                                                                              log=lg),
-                                    log=log)
-    model = model or LinkDesignModel(spec, lengths.l1)
-    c = model.continuation_cell_elements(spec.topology.filter_radius_per_design_cell)
-    log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables"
-        + (f"; on {c} x {c} cells in the continuation stages" if c > 1 else "") + "), "
-        f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
-    return model, solve_k_sweep(spec, lengths, k_values, solver_config, model, log=log,
-                                solve=solve_topology)

@@ -30,7 +30,29 @@ import time
 
 from ..errors import SolveError
 from ..progress import info
+from .design import LinkDesignModel
+from .solve import solve_topology
 from .targets import target_of, target_text
+
+
+def solve_k_values(spec, lengths, k_values, solver_config, log=info, model=None):
+    """A sweep of targets (k values, or ``targets`` objects) on one link model
+    (``solve_k_sweep``: each warm-started from the previous design; zz1R non-decreasing in
+    the strictness of the target); over the thickness candidates when
+    ``topology.thickness_m`` is a list (``thickness``).  Returns (the link model, results)."""
+    if spec.topology.thickness_candidates_m:
+        from .thickness import solve_over_thickness
+
+        return solve_over_thickness(spec, lengths, k_values, solver_config,
+                                    lambda s, ln, ks, cfg, lg: solve_k_values(s, ln, ks, cfg,
+                                                                              log=lg),
+                                    log=log)
+    model = model or LinkDesignModel(spec, lengths.l1)
+    c = model.continuation_cell_elements(spec.topology.filter_radius_per_design_cell)
+    log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables"
+        + (f"; on {c} x {c} cells in the continuation stages" if c > 1 else "") + "), "
+        f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
+    return model, solve_k_sweep(spec, lengths, k_values, solver_config, model, log=log)
 
 
 def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=info, solve=None,
@@ -42,8 +64,7 @@ def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=info, solve
     section (``extra["sweep"]``): which pass produced it, what it replaced or
     which re-solve was tried and not kept.
     """
-    if solve is None:
-        from .solve import solve_topology as solve
+    solve = solve or solve_topology
     t = spec.topology
     monotone = t.monotone_k if monotone is None else monotone
     results, warm = [], None
@@ -63,8 +84,7 @@ def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=in
     """The monotone pass over solved ``results`` (one per target of ``k_values``, same order;
     from a warm-started sweep or from independent solves through a runner): returns the
     list with every lower target re-solved where the next stricter one came out lighter."""
-    if solve is None:
-        from .solve import solve_topology as solve
+    solve = solve or solve_topology
     results = list(results)
     if len(results) < 2:
         return results

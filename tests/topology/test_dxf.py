@@ -26,9 +26,9 @@ import numpy as np
 import pytest
 
 from robecolo_nlp.topology.fe.mesh import LinkDomain
-from robecolo_nlp.topology.part import (HOLES_LAYER, OUTER_LAYER, dxf_text, export_outline,
-                                        outline_loops, outlines_mm, part_elements,
-                                        signed_area)
+from robecolo_nlp.topology.outline import (HOLES_LAYER, OUTER_LAYER, dxf_text,
+                                           export_outline, outline_loops, outlines_mm,
+                                           part_elements, signed_area)
 
 DOMAIN = LinkDomain(0.12, width=0.04, hole_diameter=0.02, ring_width=0.003)
 

@@ -8,7 +8,7 @@ import pytest
 
 from robecolo_nlp.topology.design import LinkDesignModel
 from robecolo_nlp.topology.features import min_hole_width, min_member_width
-from robecolo_nlp.topology.part import part_elements
+from robecolo_nlp.topology.outline import part_elements
 
 
 @pytest.mark.slow

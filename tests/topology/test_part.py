@@ -3,8 +3,10 @@ import numpy as np
 import pytest
 
 from robecolo_nlp.topology.fe.mesh import LinkDomain
-from robecolo_nlp.topology.part import (analyse_part, dxf_text, export_outline, outlines_mm,
-                                        part_elements, rasterise, rasterise_by_paths, svg_text)
+from robecolo_nlp.topology.outline import (dxf_text, export_outline, outlines_mm,
+                                           part_elements, rasterise, rasterise_by_paths,
+                                           svg_text)
+from robecolo_nlp.topology.part import analyse_part
 
 
 def test_outline_of_a_solid_link_is_its_stadium_with_two_holes(tmp_path):
