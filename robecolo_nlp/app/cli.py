@@ -160,7 +160,9 @@ def cmd_solve_lengths(args):
 
 
 def topology_paths(out, targets):
-    """target tag (k3, p0.0002) -> (result JSON, densities NPZ) that solve-topology writes."""
+    """target tag (k3, p0.0002) -> the files solve-topology writes for it: the result JSON,
+    its NPZ and the part's DXF and SVG (``topology.result.result_files``)."""
+    from ..topology.result import result_files
     from ..topology.targets import target_tag
 
     out = Path(out)
@@ -169,7 +171,8 @@ def topology_paths(out, targets):
         tag = target_tag(t)
         json_path = out if len(targets) == 1 else \
             out.with_name(f"{out.stem}_{tag}{out.suffix}")
-        paths[tag] = (json_path, json_path.with_suffix(".npz"))
+        files = result_files(json_path)
+        paths[tag] = (files["json"], files["npz"], files["dxf"], files["svg"])
     return paths
 
 
@@ -200,7 +203,7 @@ def cmd_solve_topology(args):
     names = [("k", k) for k in k_values] if k_values is not None else \
         [("probability", p) for p in p_values]
     paths = topology_paths(args.out, names)
-    outputs = [(f"--out ({tag})", p) for tag, (j, n) in paths.items() for p in (j, n)]
+    outputs = [(f"--out ({tag})", p) for tag, files in paths.items() for p in files]
     inputs = [i for i in (_spec_input(args), _solver_input("--solver", args.solver),
                           *_inputs_of(args, "lengths")) if i]
     validate.check_outputs(outputs + [("--plot", args.plot)], inputs)

@@ -155,3 +155,13 @@ def test_an_unconverged_topology_solve_is_written_and_exits_3(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data["verification"]["satisfied"] and not data["solver"]["converged"]
     assert data["solver"]["status"].startswith("Maximum_Iterations_Exceeded")
+
+
+def test_a_plot_path_that_is_one_of_the_parts_files_is_refused(tmp_path, capsys):
+    """solve-topology writes t.json, t.npz, t_part.dxf and t_part.svg: --plot cannot be one
+    of them (it would overwrite the part's outline)."""
+    out = tmp_path / "t.json"
+    code = main(["solve-topology", "--lengths", "paper", "--k", "3", "--element-size", "0.008",
+                 "--out", str(out), "--plot", str(tmp_path / "t_part.svg")])
+    assert code == 2 and "--plot" in capsys.readouterr().err
+    assert not out.exists()
