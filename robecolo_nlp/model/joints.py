@@ -74,6 +74,7 @@ import casadi as ca
 import numpy as np
 
 from .backend import cross
+from .stiffness import MOMENT_ROUTES, norm_moments
 
 #: defaults (see the module docstring for their sources)
 DRIVE_TORSION_NM_PER_RAD = 2e4
@@ -277,24 +278,7 @@ def _moments_function(e_mean, e_std, route):
                         [f[0], f[1]])
     s2 = e_std ** 2
     vec = ca.vertcat(ux, uy)
-    if route == "vector":
-        jac = ca.jacobian(vec, e)
-        hess = [ca.hessian(vec[r], e)[0] for r in range(2)]
-        mean = vec + 0.5 * s2 * ca.vertcat(ca.trace(hess[0]), ca.trace(hess[1]))
-        cov = s2 * ca.mtimes(jac, jac.T)
-        for r in range(2):
-            for c in range(2):
-                cov[r, c] += 0.5 * s2 * s2 * ca.sum1(ca.sum2(hess[r] * hess[c]))
-        nm = ca.norm_2(mean)
-        msm = ca.mtimes([mean.T, cov, mean])
-        e_norm = nm + (ca.trace(cov) - msm / nm ** 2) / (2 * nm)
-        s_norm = ca.sqrt(msm) / nm
-    else:
-        g = ca.norm_2(vec)
-        grad = ca.gradient(g, e)
-        hg = ca.hessian(g, e)[0]
-        e_norm = g + 0.5 * s2 * ca.trace(hg)
-        s_norm = ca.sqrt(s2 * ca.sumsqr(grad) + 0.5 * s2 * s2 * ca.sumsqr(hg))
+    e_norm, s_norm = norm_moments(vec, e, s2, route)
     at_mean = ca.DM.ones(4) * e_mean
     e_norm, s_norm = ca.substitute([e_norm, s_norm], [e], [at_mean])
     return ca.Function("moments_joints", [a, b, u, f, s], [e_norm, s_norm],
@@ -306,8 +290,6 @@ class JointReliabilityModel:
     ``moments(a, b, u, f, s)`` and ``evaluate(a1, a2, b, units, force, s)``."""
 
     def __init__(self, e_mean, e_std, route="vector"):
-        from .stiffness import MOMENT_ROUTES
-
         if route not in MOMENT_ROUTES:
             raise ValueError(f"moment route {route!r}: choose one of {MOMENT_ROUTES}")
         self.e_mean, self.e_std, self.route = e_mean, e_std, route

@@ -83,21 +83,11 @@ def deflection(p, a, b, moduli, force):
 MOMENT_ROUTES = ("vector", "norm")
 
 
-def _taylor_scalars(e_mean, e_std, route):
-    """Symbolic E|u| and sigma|u| as functions of the per-configuration data."""
-    a = ca.SX.sym("a", 2)        # a_1, a_2 at unit modulus
-    b = ca.SX.sym("b")
-    u = ca.SX.sym("u", 4)        # u1x, u1y, u2x, u2y
-    f = ca.SX.sym("f", 2)
-    e = ca.SX.sym("E", 4)
-
-    class _P:  # the posture fields deflection() reads
-        u1x, u1y, u2x, u2y = u[0], u[1], u[2], u[3]
-
-    ux, uy = deflection(_P, [a[0], a[1]], b, [e[0], e[1], e[2], e[3]], [f[0], f[1]])
-    s2 = e_std ** 2
-    at_mean = ca.DM.ones(4) * e_mean
-    vec = ca.vertcat(ux, uy)
+def norm_moments(vec, e, s2, route):
+    """Symbolic (E|u|, sigma|u|) of the 2-vector ``vec``(e) by the second-order expansion in
+    the moduli ``e`` (independent, variance ``s2`` each), at the symbols ``e`` (substitute
+    the mean after): ``route`` "vector" (moments of u, then the norm by the delta method)
+    or "norm" (the expansion of |u| itself)."""
     if route == "vector":
         # eqs. 8-9 with independent normal moduli: sigma_ij = s^2 d_ij,
         # sigma_ijk = 0, sigma_ijkl - sigma_ij sigma_kl = s^4 (d_ik d_jl + d_il d_jk)
@@ -121,6 +111,25 @@ def _taylor_scalars(e_mean, e_std, route):
         hg = ca.hessian(g, e)[0]
         e_norm = g + 0.5 * s2 * ca.trace(hg)
         s_norm = ca.sqrt(s2 * ca.sumsqr(grad) + 0.5 * s2 * s2 * ca.sumsqr(hg))
+    return e_norm, s_norm
+
+
+def _taylor_scalars(e_mean, e_std, route):
+    """Symbolic E|u| and sigma|u| as functions of the per-configuration data."""
+    a = ca.SX.sym("a", 2)        # a_1, a_2 at unit modulus
+    b = ca.SX.sym("b")
+    u = ca.SX.sym("u", 4)        # u1x, u1y, u2x, u2y
+    f = ca.SX.sym("f", 2)
+    e = ca.SX.sym("E", 4)
+
+    class _P:  # the posture fields deflection() reads
+        u1x, u1y, u2x, u2y = u[0], u[1], u[2], u[3]
+
+    ux, uy = deflection(_P, [a[0], a[1]], b, [e[0], e[1], e[2], e[3]], [f[0], f[1]])
+    s2 = e_std ** 2
+    at_mean = ca.DM.ones(4) * e_mean
+    vec = ca.vertcat(ux, uy)
+    e_norm, s_norm = norm_moments(vec, e, s2, route)
     e_norm = ca.substitute(e_norm, e, at_mean)
     s_norm = ca.substitute(s_norm, e, at_mean)
     return ca.Function("moments", [a, b, u, f], [e_norm, s_norm],
