@@ -1,5 +1,7 @@
 """The scripting API: each problem in one call, typed results out.
 
+Example::
+
     import robecolo_nlp as rn
     spec = rn.load_spec()                                   # the shipped problem
     paper = rn.check_lengths(spec)                          # the paper's design, judged
