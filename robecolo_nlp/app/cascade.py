@@ -478,7 +478,7 @@ def _length_rows(lengths, paper, reference, workspace):
         f"| camera ZYZ (phi, theta, psi) [rad] | ({rc.phi:.3f}, {rc.theta:.3f}, {rc.psi:.3f}) | "
         f"({pc['phi']:.3f}, {pc['theta']:.3f}, {pc['psi']:.3f}) | ({c['phi']:.3f}, "
         f"{c['theta']:.3f}, {c['psi']:.3f}) |",
-        f"| {fits} | {reference.workspace_label} | {paper['rectangle_fits']} | "
+        f"| {fits} | yes ({reference.workspace_label}) | {paper['rectangle_fits']} | "
         f"{v['rectangle_fits']} |",
         f"| largest scale | - | {paper['largest_scale']:.4f} | {v['largest_scale']:.4f} |",
         f"| limiting constraint | - | {paper['limiting_constraint']} | "
