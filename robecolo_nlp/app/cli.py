@@ -246,7 +246,8 @@ def cmd_solve_topology(args):
         tag, text = target_tag(res), target_text(res)
         path = paths[tag][0]
         v = res.verification
-        worst = max(v["max_ud_m"].values())
+        # the in-plane rows (a probability design's verdict has the vertical quantile, fz, too)
+        worst = max(value for name, value in v["max_ud_m"].items() if name != "fz")
         if not v.get("satisfied", False):
             failed.append(f"{text} (max u_d {worst * 1e3:.4f} mm > "
                           f"{v['u_max_m'] * 1e3:g} mm)")
@@ -256,8 +257,10 @@ def cmd_solve_topology(args):
         data = res.write(path, model.mesh)
         part = data["part"]
         part_ud = max(max(u.values()) for u in part["max_ud_m"].values())
+        sag = v["max_ud_m"].get("fz")
         print(f"{text}: zz1R = {data['zz1R_kgm2']:.5f} kg m^2, max u_d "
-              f"{worst * 1e3:.4f} mm ({v['design']} design) on {v['grid_points']} configurations; "
+              f"{worst * 1e3:.4f} mm" + ("" if sag is None else f", vertical {sag * 1e3:.4f} mm")
+              + f" ({v['design']} design) on {v['grid_points']} configurations; "
               f"part u_d {part_ud * 1e3:.4f} mm, M_nd {data['grayness_pct']:.2f} %; "
               f"{data['solver']['iterations']} iterations, {data['solver']['wall_s']:.1f} s, "
               f"{data['solver']['status']} -> {path}")
