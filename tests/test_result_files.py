@@ -1,5 +1,4 @@
 """Result files read back are validated like a spec: one line naming the field."""
-import copy
 import json
 
 import pytest
@@ -7,6 +6,7 @@ import pytest
 from robecolo_nlp.errors import SpecError
 from robecolo_nlp.lengths.result import LengthsResult
 from robecolo_nlp.topology.result import TopologyResult
+from .mutate import mutated as _mutated
 
 
 @pytest.fixture(scope="module")
@@ -23,18 +23,6 @@ def _write(tmp_path, data, name="r.json"):
     f = tmp_path / name
     f.write_text(data if isinstance(data, str) else json.dumps(data))
     return f
-
-
-def _mutated(data, path, value=KeyError):
-    out = copy.deepcopy(data)
-    node = out
-    for key in path[:-1]:
-        node = node[key]
-    if value is KeyError:
-        del node[path[-1]]
-    else:
-        node[path[-1]] = value
-    return out
 
 
 @pytest.mark.parametrize("path, value, words", [

@@ -11,6 +11,7 @@ from robecolo_nlp.checks.montecarlo import (MonteCarloResult, ProbabilityCheck, 
                                             run_montecarlo)
 from robecolo_nlp.errors import SpecError
 from robecolo_nlp.model.stiffness import ReliabilityModel
+from ..mutate import mutated as _mutated
 
 N = 2000
 
@@ -82,18 +83,6 @@ def test_no_vertical_data_reads_back(robot, tmp_path):
     out.write(tmp_path / "a.json")
     back = MonteCarloResult.from_file(tmp_path / "a.json")
     assert back.requirements.vertical is None and back.vertical_skipped == "no part"
-
-
-def _mutated(data, path, value=KeyError):
-    out = json.loads(json.dumps(data))
-    node = out
-    for key in path[:-1]:
-        node = node[key]
-    if value is KeyError:
-        del node[path[-1]]
-    else:
-        node[path[-1]] = value
-    return out
 
 
 @pytest.mark.parametrize("path, value, words", [

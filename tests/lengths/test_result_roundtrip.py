@@ -6,6 +6,7 @@ import pytest
 
 from robecolo_nlp.errors import SpecError
 from robecolo_nlp.lengths.result import LengthsResult
+from ..mutate import mutated as _mutated
 
 
 @pytest.fixture(scope="module")
@@ -25,18 +26,6 @@ def test_write_read_write_gives_the_same_bytes(request, tmp_path, which):
     back.write(tmp_path / "b.json")
     assert (tmp_path / "b.json").read_bytes() == (tmp_path / "a.json").read_bytes()
     assert back.feasibility_map is None          # not written: the figure's data only
-
-
-def _mutated(data, path, value=KeyError):
-    out = json.loads(json.dumps(data))
-    node = out
-    for key in path[:-1]:
-        node = node[key]
-    if value is KeyError:
-        del node[path[-1]]
-    else:
-        node[path[-1]] = value
-    return out
 
 
 @pytest.mark.parametrize("path, value, words", [
