@@ -19,6 +19,7 @@ from pathlib import Path
 import robecolo_nlp as rn
 from robecolo_nlp.app.plots import zz1_versus_k_per_thickness
 from robecolo_nlp.files import write_text
+from robecolo_nlp.topology.targets import target_tag
 
 
 def numbers(text):
@@ -32,7 +33,7 @@ def solve(args):
                                           thickness_candidates_m=tuple(args.thickness)))
     results = rn.sweep(spec, args.lengths, k_values=args.k)
     for res in results:
-        res.write(args.out / f"topology_k{res.k:g}.json")
+        res.write(args.out / f"topology_{target_tag(res)}.json")
 
 
 def table(out):
@@ -50,8 +51,8 @@ def table(out):
         cells = []
         for w in widths:
             r = next((r for r in t["candidates"] if r["thickness_m"] == w), None)
-            cells.append("-" if r is None else f"{r['zz1_part_kgm2']:.5f}"
-                         + ("" if r["satisfied"] else " (misses)"))
+            cells.append("-" if r is None or r["zz1_part_kgm2"] is None else
+                         f"{r['zz1_part_kgm2']:.5f}" + ("" if r["satisfied"] else " (misses)"))
         lines.append(f"| {d['k']:g} | " + " | ".join(cells) + f" | {t['chosen_m'] * 1e3:g} mm |")
     lines += ["", "| k | thickness | zz1 part | zz1R part | utilisation in-plane / vertical "
               "| binding | min member / hole | iterations | wall [s] |",
@@ -62,9 +63,10 @@ def table(out):
         def mm(v):
             return "> 3x request" if v is None else f"{v * 1e3:.0f} mm"
 
+        vertical = "-" if use["vertical"] is None else f"{use['vertical']:.2f}"
         lines.append(f"| {d['k']:g} | {d['link_domain']['thickness_m'] * 1e3:g} mm | "
                      f"{p['zz1_kgm2']:.5f} | {p['zz1R_kgm2']:.5f} | {use['in_plane']:.2f} / "
-                     f"{use['vertical']:.2f} | {', '.join(p['binding']) or '-'} | "
+                     f"{vertical} | {', '.join(p['binding']) or '-'} | "
                      f"{mm(p['min_member_m'])} / {mm(p['min_hole_m'])} | "
                      f"{d['solver']['iterations']} | {d['solver']['wall_s']:.0f} |")
     text = "\n".join(lines) + "\n"

@@ -1002,14 +1002,16 @@ class TopologySpec:
 @spec_table()
 class ReliabilitySpec:
     """Which reliability the links are designed for: E|u| + k sigma|u| <= u_max (paper eq. 10)
-    or P(worst |u| over the workspace > u_max) <= p_fail (a sample quantile constraint)."""
+    or P(a robot fails a requirement somewhere in the workspace) <= p_fail (a sample quantile
+    constraint)."""
 
     target: str = choice("k", RELIABILITY_TARGETS, P, doc=(
         "The reliability required: k, E|u| + k sigma|u| <= u_max (eq. 10, topology.k_values), "
-        "or probability, P(worst |u| > u_max) <= p_fail (p_fail_values)."))
+        "or probability, P(W > 1) <= p_fail with W the worst deflection over its limit, "
+        "in-plane and (topology.vertical_constraint) vertical (p_fail_values)."))
     p_fail_values: tuple = numbers((3.2e-3, 1.1e-3, 5.8e-4, 2e-4), P, gt=0.0, lt=0.5,
                                    length=(1, 20), doc=(
-        "Failure probabilities P(worst |u| over the workspace > u_max), one design each "
+        "Failure probabilities P(W > 1) (a robot fails either requirement), one design each "
         "(paper Table 8's levels); strictly between 0 and 0.5."))
     design_fraction: float = number(0.85, S, ge=0.1, le=1.0, doc=(
         "The NLP designs for design_fraction * p_fail, so that its own sampling error leaves "
@@ -1019,7 +1021,7 @@ class ReliabilitySpec:
     seed: int = integer(20261213, S, ge=0, le=2 ** 63 - 1, doc=(
         "Seed of the optimiser's sample (the checker refuses it)."))
     bandwidth_fraction: float = number(0.002, S, gt=0.0, le=0.1, doc=(
-        "Kernel bandwidth of the smoothed quantile, as a fraction of u_max."))
+        "Kernel bandwidth of the smoothed quantile of W, as a fraction of the limit."))
     screen_factor: float = number(10.0, S, ge=2.0, le=1000.0, doc=(
         "Robots carried through a stage: this many times the expected tail count."))
 

@@ -36,7 +36,7 @@ from ..topology.result import TopologyResult
 from ..topology.sweep import solve_k_values
 from ..topology.solve import solve_topology as _solve_topology
 from ..topology.sweep import final_design
-from ..topology.targets import KTarget, make_target
+from ..topology.targets import KTarget, make_target, spec_targets
 from . import cascade as _cascade
 from .inputs import lengths_of, topology_lengths
 from .runner import make_runner, solve_k_independently
@@ -55,10 +55,11 @@ def solver_config(settings=DEFAULT_SOLVER) -> SolverConfig:
 
 
 def _runner(runner):
+    """(runner, whether this call made it and so closes it)."""
     if runner is None or hasattr(runner, "map"):
-        return runner
+        return runner, False
     if isinstance(runner, str):
-        return make_runner(runner)
+        return make_runner(runner), True
     raise SpecError(f"runner: {runner!r} is not allowed; choose 'serial', 'processes', "
                     f"'dask' or an object with map(function, items)")
 
@@ -80,14 +81,23 @@ def _target(spec, k, p_fail):
     return KTarget(3.0 if k is None else k)
 
 
+def _reference_design(spec, what):
+    if spec.reference_design is None:
+        raise SpecError(f"{what}: the spec has no reference_design (a [reference_design] "
+                        f"table: l0, l1, l2 and [reference_design.camera])")
+    return spec.reference_design
+
+
 def check_lengths(spec, design=None, step=None) -> LengthsResult:
     """Judge a link-length design (default: the spec's reference design)."""
-    return check_design(spec, design or spec.reference_design, step=step)
+    return check_design(spec, design or _reference_design(spec, "check_lengths"), step=step)
 
 
 def solve_lengths(spec, solver=DEFAULT_SOLVER, log=info) -> LengthsResult:
-    """Solve problem 1 (multi-start, exchange, judge)."""
-    return _solve_lengths(spec, cons.ModelParameters.from_spec(spec), load_solver_config(solver),
+    """Solve problem 1 (multi-start from the reference design, exchange, judge); ``solver``
+    as for every problem (a name, a path, a dict or a ``SolverConfig``)."""
+    _reference_design(spec, "solve_lengths")
+    return _solve_lengths(spec, cons.ModelParameters.from_spec(spec), solver_config(solver),
                           log=log)
 
 
@@ -133,17 +143,21 @@ def sweep(spec, lengths, k_values=None, solver=DEFAULT_TOPOLOGY_SOLVER, element_
     if p_fail_values is not None:
         targets = [make_target(spec, p, "probability")
                    for p in sorted(p_fail_values, reverse=True)]
-    else:
-        targets = [KTarget(k) for k in (spec.topology.k_values if k_values is None
-                                        else k_values)]
+    elif k_values is not None:
+        targets = [KTarget(k) for k in k_values]
+    else:   # the spec's: its k values, or its failure probabilities (reliability.target)
+        targets = spec_targets(spec)
     tl = _lengths(spec, lengths)
     cfg = solver_config(solver)
-    run = _runner(runner)
+    run, made_here = _runner(runner)
     if run is None:
         _, results = solve_k_values(spec, tl, targets, cfg, log=log)
         return results
-    with run:
+    try:
         return solve_k_independently(run, spec, tl, targets, cfg, log=log)
+    finally:
+        if made_here:   # a runner the caller passed stays open for the caller
+            run.close()
 
 
 def run_cascade(spec=None, out="results", quick=False, solver=DEFAULT_SOLVER, log=info, *,
@@ -152,15 +166,21 @@ def run_cascade(spec=None, out="results", quick=False, solver=DEFAULT_SOLVER, lo
     """The whole cascade (what ``python -m robecolo_nlp run`` does): the reference design
     judged (if the spec has one), the link lengths, the topology sweep, the Monte Carlo
     check; files in ``out``, the summary returned.  ``spec``: a Spec, a TOML path, or None
-    (the shipped problem)."""
+    (the shipped problem).  ``solver`` and ``topology_solver`` are solver files (a shipped
+    name or a path): the cascade records each input file's hash to resume from."""
     from ..spec import load_spec
 
     if spec is None or not hasattr(spec, "topology"):
         spec = load_spec(spec)
-    return _cascade.run(spec, out, quick=quick, solver_path=solver, log=log,
-                        topology_solver_path=topology_solver,
-                        topology_lengths=topology_lengths, samples=samples, resume=resume,
-                        runner=_runner(runner))
+    run, made_here = _runner(runner)
+    try:
+        return _cascade.run(spec, out, quick=quick, solver_path=solver, log=log,
+                            topology_solver_path=topology_solver,
+                            topology_lengths=topology_lengths, samples=samples,
+                            resume=resume, runner=run)
+    finally:
+        if made_here:
+            run.close()
 
 
 def montecarlo(topology_result: TopologyResult, samples=50_000, seed=0):

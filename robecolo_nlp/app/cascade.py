@@ -41,7 +41,8 @@ from ..topology.design import with_element_size
 from ..topology.part import binding_text
 from ..topology.result import TopologyResult
 from ..topology.sweep import solve_k_values
-from ..topology.targets import spec_targets, target_of, target_tag, target_text
+from ..topology.targets import (in_plane_max_ud, spec_targets, target_of, target_tag,
+                                target_text)
 from . import validate
 from .inputs import lengths_of
 from .plots import (link_shapes, mc_histogram, sag_maps, workspace_map,
@@ -204,7 +205,8 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=info,
             from ..topology.design import LinkDesignModel
             from .runner import solve_k_independently
 
-            log(f"    {len(k_values)} independent solves through the {runner.name} runner")
+            log(f"    {len(k_values)} independent solves through the "
+                f"{getattr(runner, 'name', type(runner).__name__)} runner")
             model = LinkDesignModel(tspec, tl.l1)   # the monotone pass, the files and plots
             topo = solve_k_independently(runner, tspec, tl, k_values, tcfg, model=model,
                                          log=lambda m: log("    " + m))
@@ -218,7 +220,7 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=info,
             raise SolveError(
                 "topology: design not satisfied on the verification grid for " + ", ".join(
                     f"{target_text(r)} (max u_d "
-                    f"{max(r.verification['max_ud_m'].values()) * 1e3:.4f}"
+                    f"{in_plane_max_ud(r.verification) * 1e3:.4f}"
                     f" mm > {r.verification['u_max_m'] * 1e3:g} mm)" for r in failed))
         topo_data = write_topology(out, tspec, tl, model, topo, log)
         unmade = [r for r in topo if not r.extra["part"]["satisfied"]]
@@ -509,7 +511,7 @@ def _markdown(paper, lengths, summary, topo=(), mc=(), reference=None, workspace
             rows.append(
                 f"| {_target_cell(t)} | {t['zz1R_kgm2']:.5f} | {t['zz1R_kgm2'] / z2:.3f} | "
                 f"{t['zz1_kgm2']:.5f} | {t['link_mass_kg']:.3f} | "
-                f"{max(t['verification']['max_ud_m'].values()) * 1e3:.4f} | "
+                f"{in_plane_max_ud(t['verification']) * 1e3:.4f} | "
                 f"{t['verification']['satisfied']} | {t['discreteness']:.3f} | "
                 f"{t['solver']['iterations']} | {t['solver']['wall_s']:.1f} |")
         rows += ["", "The parts (0.5 level set of the blueprint, outline as DXF/SVG in mm), "

@@ -180,7 +180,8 @@ def cmd_solve_topology(args):
     from ..solvers.config import load_solver_config
     from ..topology.design import with_element_size
     from ..topology.sweep import solve_k_values
-    from ..topology.targets import KTarget, make_target, target_tag, target_text
+    from ..topology.targets import (KTarget, in_plane_max_ud, make_target, target_tag,
+                                    target_text)
     from .inputs import topology_lengths
     from .plots import link_shapes
 
@@ -247,7 +248,7 @@ def cmd_solve_topology(args):
         path = paths[tag][0]
         v = res.verification
         # the in-plane rows (a probability design's verdict has the vertical quantile, fz, too)
-        worst = max(value for name, value in v["max_ud_m"].items() if name != "fz")
+        worst = in_plane_max_ud(v)
         if not v.get("satisfied", False):
             failed.append(f"{text} (max u_d {worst * 1e3:.4f} mm > "
                           f"{v['u_max_m'] * 1e3:g} mm)")
@@ -527,11 +528,13 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     # the progress lines of every stage (logger "robecolo_nlp") on this call's stdout
+    level = LOGGER.level
     handler = show_progress("DEBUG" if args.verbose else "WARNING" if args.quiet else "INFO")
     try:
         return _run_command(args)
-    finally:
+    finally:   # the process's logging as it was (main may be called from a script)
         LOGGER.removeHandler(handler)
+        LOGGER.setLevel(level)
 
 
 def _run_command(args):

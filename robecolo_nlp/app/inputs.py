@@ -18,6 +18,9 @@ PAPER = ("paper", "reference")
 def load_design(spec, which):
     """``paper`` (the spec's reference design) or a link-length result file."""
     if which in PAPER:
+        if spec.reference_design is None:
+            raise SpecError("--design paper: the spec has no reference_design (a "
+                            "[reference_design] table: l0, l1, l2 and its camera)")
         return spec.reference_design
     path = Path(which)
     if not path.exists():
@@ -33,6 +36,9 @@ def topology_lengths(spec, which):
     """
     if which in PAPER:
         d = spec.reference_design
+        if d is None:
+            raise SpecError("--lengths paper: the spec has no reference_design (a "
+                            "[reference_design] table: l0, l1, l2 and its camera)")
         report = check_design(spec, d)
         if not report.verification["rectangle_fits"]:
             raise SpecError("--lengths paper: the paper's design has no "

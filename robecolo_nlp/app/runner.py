@@ -114,6 +114,7 @@ def topology_case(case):
     from ..topology.design import with_element_size
     from ..topology.robot import Lengths
     from ..topology.solve import solve_topology
+    from ..topology.targets import in_plane_max_ud
 
     spec = with_element_size(load_spec(case.get("spec_path")), case["element_size"])
     if "e_std" in case:
@@ -123,7 +124,7 @@ def topology_case(case):
                          load_solver_config(case["solver"]), log=lambda *a: None)
     return {"k": case["k"], "e_std": spec.material.E_std_Pa, "zz1R_kgm2": res.zz1R_kgm2,
             "zz1_kgm2": res.zz1_kgm2, "satisfied": res.verification["satisfied"],
-            "max_ud_m": max(res.verification["max_ud_m"].values())}
+            "max_ud_m": in_plane_max_ud(res.verification)}
 
 
 def topology_solve(case):
@@ -141,10 +142,16 @@ def solve_k_independently(runner, spec, lengths, k_values, solver_config, model=
     """The k values as independent cold solves through ``runner``, results in k order; then,
     with ``topology.monotone_k``, the monotone pass here, on ``model`` (``topology.sweep``:
     a lower k heavier than a higher one is solved again from the higher k's final design)."""
-    results = runner.map(topology_solve, [{"spec": spec, "lengths": lengths, "k": k,
-                                           "solver": solver_config} for k in k_values])
+    if spec.topology.thickness_candidates_m:
+        from ..errors import SpecError
+
+        raise SpecError("topology.thickness_m: a list of candidates is solved as warm-started "
+                        "sweeps, one per thickness; run it without a runner")
+    results = list(runner.map(topology_solve, [{"spec": spec, "lengths": lengths, "k": k,
+                                                "solver": solver_config} for k in k_values]))
+    name = getattr(runner, "name", type(runner).__name__)
     for res in results:
-        res.extra["sweep"] = {"pass": f"independent ({runner.name} runner)", "warm_from": None}
+        res.extra["sweep"] = {"pass": f"independent ({name} runner)", "warm_from": None}
     if not spec.topology.monotone_k:
         return results
     from ..topology.design import LinkDesignModel

@@ -38,8 +38,8 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     t, m = spec.topology, spec.material
     # a probability target counts a robot as failed if either requirement fails: its
     # verdict on the part reads the plate's compliance too
-    joint = bool(t.vertical_constraint and target.kind == "probability")
-    robot = RobotData.from_spec(spec, lengths, vertical=joint)
+    both_requirements = bool(t.vertical_constraint and target.kind == "probability")
+    robot = RobotData.from_spec(spec, lengths, vertical=both_requirements)
     grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
     solid = part_elements(model, blueprint)
     lines = outlines_mm(model.mesh, blueprint)
@@ -53,15 +53,16 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
 
     def worst(comp, plate=None, weights=None):
         c = [comp[0, 0], comp[0, 1], comp[1, 1]]
-        if joint:
+        if both_requirements:
             cp, _ = plate.analyse(weights, sensitivities=False)
             c += [cp[0, 0], cp[0, 1], cp[0, 2], cp[1, 1], cp[1, 2], cp[2, 2]]
         out = target.verify(robot, grid, c, critical)
         verdicts[len(verdicts)] = out
         return {key: value for key, value in out["max_ud_m"].items() if key != "fz"}
 
-    ud_a = worst(comp_a, model.plate() if joint else None, model.simp_weights(solid, 1.0))
-    ud_b = worst(comp_b, model.refined_plate(refine) if joint else None,
+    ud_a = worst(comp_a, model.plate() if both_requirements else None,
+                 model.simp_weights(solid, 1.0))
+    ud_b = worst(comp_b, model.refined_plate(refine) if both_requirements else None,
                  model.simp_weights(solid_fine, 1.0))
     h = t.element_size_m
     image = model.mesh.to_image(solid, fill=0.0)
@@ -109,10 +110,12 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
             "failures_by_requirement": fine["sample_failures_by_requirement"],
             "satisfied_same_mesh": verdicts[0]["satisfied"],
             "satisfied_refined_mesh": fine["satisfied"]}
+        failures = fine["sample_failures_by_requirement"]
+        # a requirement the target does not count (no vertical rows): None, not 0 %
         section["utilisation"] = {
-            name: fine["sample_failures_by_requirement"].get(name, 0) / n / target.p_fail
+            name: None if name not in failures else failures[name] / n / target.p_fail
             for name in ("in_plane", "vertical")}
-        if joint:
+        if both_requirements:
             section["utilisation"]["either"] = fine["sample_failures"] / n / target.p_fail
             vertical["max_ud_m"] = fine["max_ud_m"]["fz"]
             # the vertical requirement alone: its own (1 - p') quantile within its limit
@@ -177,11 +180,16 @@ def binding_text(section):
     words = {"in_plane": "its in-plane deflection", "vertical": "its vertical sag",
              "member_size": "its minimum member"}
     sized = " and ".join(words[b] for b in section["binding"]) or "no requirement"
-    missed = [name.replace("_", "-") for name, value in use.items()
-              if value is not None and value > 1.0 and name != "either"]
-    verdict = (f"the part misses its {' and '.join(missed)} requirement" if missed else
-               f"the part is sized by {sized}")
     prob = section.get("probability")
+    if prob is not None:   # its verdict is the joint quantile's, on the optimiser's sample
+        verdict = (f"the part is sized by {sized}" if section["satisfied"] else
+                   f"the part misses its failure-probability target (p_fail = "
+                   f"{prob['p_fail']:g})")
+    else:
+        missed = [name.replace("_", "-") for name, value in use.items()
+                  if value is not None and value > 1.0]
+        verdict = (f"the part misses its {' and '.join(missed)} requirement" if missed else
+                   f"the part is sized by {sized}")
     if prob is not None:
         shares = ", ".join(f"{name.replace('_', '-')} {value * 100:.0f} %"
                            for name, value in use.items() if value is not None)

@@ -326,8 +326,9 @@ class Verification(Section):
     nlp_margin_rel: float = key(low=0.0)
     part_satisfied: bool
     # a failure-probability target's verdict on its sample
-    quantile_m: float = key(low=0.0, unit="m")
+    quantile: float = key(low=0.0)   # of W, the worst deflection / its limit
     sample_failures: int = key(low=0)
+    sample_failures_by_requirement: dict = key(values=int)
     sample_failure_fraction: float = key(low=0.0, high=1.0)
     p_design: float = key(low=0.0, high=1.0)
     samples: int = key(low=1)

@@ -27,7 +27,7 @@ from .restore import feasible_start
 from .result import TopologyResult
 from .geometric import GeometricConstraints
 from .robot import Lengths, RobotData, WorkspaceGrid
-from .targets import KTarget
+from .targets import KTarget, in_plane_max_ud
 
 
 def continuation_stages(t):
@@ -310,7 +310,7 @@ class TopologySolve:
         if check["satisfied"]:
             return True
         new = self.target.violators(robot, grid, c_now, critical, self.t.critical_per_round)
-        self.log(f"    verification: max u_d = {max(check['max_ud_m'].values()) * 1e3:.4f} mm > "
+        self.log(f"    verification: max u_d = {in_plane_max_ud(check) * 1e3:.4f} mm > "
                  f"u_max; {len(new)} configuration(s) join q*")
         if not new:
             return True

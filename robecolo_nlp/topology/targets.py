@@ -26,7 +26,7 @@ from scipy.optimize import brentq
 from scipy.special import ndtr
 
 from ..model.moduli import ModuliLaw
-from ..model.vertical import _form_ww, adjugate, leg_compliances
+from ..model.vertical import _form_ww, adjugate, leg_compliances, leg_total
 from .nlp import worst_configurations
 
 #: relative change of c (max-norm) after which a stage screens the sample again
@@ -159,15 +159,10 @@ def sampled_vertical(vertical, geom, c1, e, gradient=False):
     v_2 = (C_1 + C_2)^-1 C_1 e."""
     geom = [np.asarray(g, float).ravel() for g in np.asarray(geom, float).reshape(8, -1)]
     terms = tuple(float(t) for t in vertical.terms)
-    springs = vertical.joint_terms
     legs = leg_compliances(geom, tuple(float(v) for v in np.ravel(c1)), terms,
-                           vertical.mirrored, springs)
+                           vertical.mirrored, vertical.joint_terms)
     ep1, ep2, ed1, ed2 = (1.0 / e[i][:, None] for i in range(4))            # (S, 1)
-    c_1 = tuple(p * ep1 + d * ed1 for p, d in zip(*legs[0][:2]))
-    c_2 = tuple(p * ep2 + d * ed2 for p, d in zip(*legs[1][:2]))
-    if springs is not None:   # the joints' share J_i, not scaled by the moduli
-        c_1 = tuple(c + j for c, j in zip(c_1, legs[0][2]))
-        c_2 = tuple(c + j for c, j in zip(c_2, legs[1][2]))
+    c_1, c_2 = leg_total(legs[0], ep1, ed1), leg_total(legs[1], ep2, ed2)
     adj, det = adjugate(tuple(a + b for a, b in zip(c_1, c_2)))
     fz = abs(vertical.fz)
     norm = fz * _form_ww(c_1, adj, c_2) / det
@@ -245,6 +240,19 @@ def smoothed_quantile(w, level_count, h, below=0, dw=None):
         return q, None
     phi = np.exp(-0.5 * ((q - w) / h) ** 2)
     return q, (phi @ dw) / phi.sum()
+
+
+def _relative_change(c, last):
+    """max-norm change of c relative to ``last``, per block of numbers of one kind (the
+    in-plane three, the plate's six): their scales differ by orders of magnitude."""
+    return max(np.max(np.abs(c[i:j] - last[i:j])) / np.max(np.abs(last[i:j]))
+               for i, j in ((0, 3), (3, c.size)) if j > i)
+
+
+def in_plane_max_ud(verdict):
+    """The largest in-plane u_d of a verdict's ``max_ud_m`` (a probability verdict also
+    carries the vertical quantile, "fz", with its own limit)."""
+    return max(value for name, value in verdict["max_ud_m"].items() if name != "fz")
 
 
 class ProbabilityTarget:
@@ -329,7 +337,7 @@ class ProbabilityTarget:
         last = self.__dict__.get("_screened_at")
         # the ranking of robots moves only with q* and with c: screen again when either does
         if last is None or last[1] != tuple(critical) or \
-                np.max(np.abs(c - last[0]) / np.abs(last[0]).max()) > RESCREEN_CHANGE:
+                _relative_change(c, last[0]) > RESCREEN_CHANGE:
             keep, self._below, _ = self._screen(robot, grid, c, critical)
             self._active = self.moduli[:, keep]
             self._screened_at = (c, tuple(critical))

@@ -59,3 +59,51 @@ def test_sweep_serial_runner_and_warm_start_from_a_loaded_result(spec, tmp_path)
     with pytest.raises(rn.SpecError, match="elements"):
         rn.solve_topology(spec, "paper", k=4, warm_start=loaded, element_size=0.008,
                           log=lambda *a: None)
+
+
+@pytest.mark.slow
+def test_a_plain_runner_object_is_used_and_left_open(spec):
+    """Any object with map(function, items) is a runner: no name, no context manager
+    needed, and the sweep does not close what the caller passed."""
+    class Plain:
+        closed = False
+
+        def map(self, function, items):
+            return [function(item) for item in items]
+
+        def close(self):
+            self.closed = True
+
+    runner = Plain()
+    results = rn.sweep(spec, "paper", k_values=[2], element_size=0.008, runner=runner,
+                       log=lambda *a: None)
+    assert results[0].verification["satisfied"] and not runner.closed
+    assert results[0].extra["sweep"]["pass"] == "independent (Plain runner)"
+
+
+@pytest.mark.slow
+def test_thickness_candidates_table_and_figure_from_the_study_script(spec, tmp_path):
+    """Two candidate thicknesses at 8 mm through rn.sweep, then
+    examples/thickness_study.py --from reads the results back: its table names both and the
+    kept one, and the figure is written."""
+    import subprocess
+    import sys
+    from dataclasses import replace
+    from pathlib import Path
+
+    from robecolo_nlp.topology.targets import target_tag
+
+    s = replace(spec, topology=replace(spec.topology, thickness_m=0.04,
+                                       thickness_candidates_m=(0.04, 0.05)))
+    for res in rn.sweep(s, "paper", k_values=[2, 3], element_size=0.008, log=lambda *a: None):
+        table = res.extra["thickness"]
+        assert [r["thickness_m"] for r in table["candidates"]] == [0.04, 0.05]
+        assert res.link_domain["thickness_m"] == table["chosen_m"]
+        res.write(tmp_path / f"topology_{target_tag(res)}.json")
+    script = Path(__file__).resolve().parents[2] / "examples" / "thickness_study.py"
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path), "--from", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "| k | 40 mm | 50 mm | kept |" in proc.stdout
+    assert (tmp_path / "zz1_vs_k_per_thickness.png").stat().st_size > 0
+    assert (tmp_path / "thickness_study.md").read_text() in proc.stdout + "\n"

@@ -57,6 +57,7 @@ def test_bad_spec_gives_a_message_not_a_traceback(tmp_path):
     assert "requirements.u_max_m" in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_help_for_every_command():
     for cmd in ("check-lengths", "solve-lengths"):
         proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],

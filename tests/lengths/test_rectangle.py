@@ -16,6 +16,7 @@ def test_window_test_matches_brute_force(rng, density):
                 assert got == brute_force_fits(mask, n_rows, n_cols)
 
 
+@pytest.mark.slow
 def test_largest_scale_matches_brute_force(rng):
     step = 0.01
     xs = step * np.arange(40)
