@@ -87,7 +87,7 @@ def test_the_sections_are_typed_views_of_the_json(written):
     assert type(extra["part"]) is dict and extra.get("sweep") is None
     assert extra.densities_file == "t.npz"
     # a declared key the JSON does not have reads as None (a k target has no quantile)
-    assert back.verification.quantile_m is None and "quantile_m" not in back.verification
+    assert back.verification.quantile is None and "quantile" not in back.verification
 
 
 def test_a_view_sees_what_the_solver_writes_into_its_objects_later(written):
