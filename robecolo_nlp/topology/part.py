@@ -49,21 +49,24 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     solid_fine = rasterise(lines, fine_fe.mesh)
     comp_b, _ = fine_fe.analyse(model.simp_weights(solid_fine, 1.0), sensitivities=False)
 
+    # the part's plate compliance on the refined mesh: its sag, and for a probability target
+    # the vertical half of its verdict
+    plate_b, _ = model.refined_plate(refine).analyse(model.simp_weights(solid_fine, 1.0),
+                                                     sensitivities=False)
     verdicts = {}
 
-    def worst(comp, plate=None, weights=None):
+    def worst(comp, plate_comp=None):
         c = [comp[0, 0], comp[0, 1], comp[1, 1]]
         if both_requirements:
-            cp, _ = plate.analyse(weights, sensitivities=False)
+            cp = plate_comp
             c += [cp[0, 0], cp[0, 1], cp[0, 2], cp[1, 1], cp[1, 2], cp[2, 2]]
         out = target.verify(robot, grid, c, critical)
         verdicts[len(verdicts)] = out
         return {key: value for key, value in out["max_ud_m"].items() if key != "fz"}
 
-    ud_a = worst(comp_a, model.plate() if both_requirements else None,
-                 model.simp_weights(solid, 1.0))
-    ud_b = worst(comp_b, model.refined_plate(refine) if both_requirements else None,
-                 model.simp_weights(solid_fine, 1.0))
+    plate_a = model.plate().analyse(model.simp_weights(solid, 1.0), sensitivities=False)[0] \
+        if both_requirements else None
+    ud_a, ud_b = worst(comp_a, plate_a), worst(comp_b, plate_b)
     h = t.element_size_m
     image = model.mesh.to_image(solid, fill=0.0)
     dmax = int(np.ceil(3 * max(t.min_member_m, t.min_hole_m) / h)) + 2
@@ -72,8 +75,7 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     # ("void"); with the normalised filter a void strip at the edge is measured as a slot
     hole = min_hole_width(image, dmax=dmax,
                           border="void" if t.filter_boundary == "void" else "solid")
-    vertical = vertical_sag(spec, lengths, model.refined_plate(refine),
-                            model.simp_weights(solid_fine, 1.0), grid, target)
+    vertical = vertical_sag(spec, lengths, plate_b, grid, target)
     zz1 = model.inertia(solid)
     fine_mass = m.density_kg_m3 * t.thickness_m * fine_h ** 2 * float(solid_fine.sum())
     section = {
@@ -129,13 +131,13 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     return section, solid, lines
 
 
-def vertical_sag(spec, lengths, plate, weights, grid, target):
-    """The vertical deflection of C over the workspace grid for a part's plate weights:
-    nominal (every modulus at its mean) and, for a k target, E|w| + k sigma|w|."""
+def vertical_sag(spec, lengths, comp, grid, target):
+    """The vertical deflection of C over the workspace grid for a part's plate compliance
+    ``comp`` (3 x 3 on (w, theta_x, theta_y) at B, unit modulus scale): nominal (every
+    modulus at its mean) and, for a k target, E|w| + k sigma|w|."""
     req, m = spec.requirements, spec.material
     robot = VerticalRobot.from_spec(spec, lengths, fz=req.vertical_load_N,
                                     u_max=req.u_z_max_m, shear_ratio=m.distal_shear_ratio)
-    comp, _ = plate.analyse(weights, sensitivities=False)
     c1 = np.array([comp[0, 0], comp[0, 1], comp[0, 2], comp[1, 1], comp[1, 2], comp[2, 2]])
     geom = grid.vertical_geometry
     nominal = np.abs(np.asarray(robot.deflection_grid(c1, geom), float).ravel())

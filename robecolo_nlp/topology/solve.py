@@ -323,7 +323,10 @@ class TopologySolve:
         robot, grid, critical, x, design = self.robot, self.grid, self.critical, self.x, \
             self.design
         p_last, b_last = self.stages[-1]
-        _, _, comp = model.compliance(x, p_last, b_last, sensitivities=False, design=design)
+        # the in-plane 3 x 3 and, with the vertical requirement, the plate's six numbers: one
+        # analysis of the final design serves the result and design_vertical
+        c_all, _, comp = model.compliance(x, p_last, b_last, sensitivities=False,
+                                          plate=self.vertical, design=design)
         # ``check``: the last exchange round's verdict on this very design (x is unchanged
         # since)
         verification = {"design": design, "grid": list(t.verify_grid),
@@ -356,8 +359,6 @@ class TopologySolve:
         if self.vertical:
             # the constraint design's plate compliance: a Monte Carlo of the design (not of
             # the part) checks both requirements with it
-            c_all, _, _ = model.compliance(x, p_last, b_last, sensitivities=False,
-                                           plate=True, design=design)
             result.extra["design_vertical"] = {
                 "design": design, "load_N": robot.vertical.fz, "limit_m": robot.vertical.u_max,
                 "link_compliance": {"entries": dict(zip(ENTRIES, np.asarray(
