@@ -26,10 +26,10 @@ import numpy as np
 from robecolo_nlp.checks.montecarlo import RobotDescription, run_montecarlo, samples_for
 from robecolo_nlp.solvers.config import DEFAULT_TOPOLOGY_SOLVER, load_solver_config
 from robecolo_nlp.spec import load_spec
-from robecolo_nlp.topology.design import LinkDesignModel, with_element_size
+from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
 from robecolo_nlp.topology.robot import Lengths
 from robecolo_nlp.topology.solve import solve_topology
-from robecolo_nlp.topology.targets import KTarget, make_target
+from robecolo_nlp.topology.targets import KTarget
 
 PAPER = Lengths(0.125, 0.28, 0.4, {"x_min": -0.4, "x_max": 0.4, "y_min": 0.286, "y_max": 0.486},
                 "paper")
@@ -54,14 +54,14 @@ def main():
                    topology=replace(spec.topology, constraint_design=os.environ.get(
                        "BENCH_DESIGN", spec.topology.constraint_design)))
     cfg = load_solver_config(os.environ.get("BENCH_SOLVER", DEFAULT_TOPOLOGY_SOLVER))
-    model = LinkDesignModel(spec, PAPER.l1)
+    model = TopologyInputs.of(spec).link_model(PAPER.l1)
     print(f"mesh {model.n} elements ({h * 1e3:g} mm); constraints on the "
           f"{model.constraint_design} design; solver {cfg.source}; checker seed "
           f"{CHECK_SEED}, optimiser seed {spec.reliability.seed}")
     rows, warm = [], None
     for p in sorted(levels, reverse=True):
         t0 = time.perf_counter()
-        res = solve_topology(spec, PAPER, make_target(spec, p, "probability"), cfg, model=model,
+        res = solve_topology(spec, PAPER, TopologyInputs.of(spec).target(p, "probability"), cfg, model=model,
                              warm=warm, **QUIET)
         wall = time.perf_counter() - t0
         warm = res.warm_start

@@ -24,7 +24,7 @@ import numpy as np
 from robecolo_nlp.errors import SolveError
 from robecolo_nlp.solvers.config import load_solver_config
 from robecolo_nlp.spec import load_spec
-from robecolo_nlp.topology.design import LinkDesignModel
+from robecolo_nlp.topology.inputs import TopologyInputs
 from robecolo_nlp.topology.robot import Lengths
 from robecolo_nlp.topology.solve import solve_topology
 from robecolo_nlp.topology.sweep import solve_k_sweep
@@ -84,7 +84,7 @@ def main():
     spec = load_spec()
     solvers = os.environ.get("BENCH_SOLVERS", "ipopt.toml,mma.toml").split(",")
     ks = [float(k) for k in os.environ.get("BENCH_K", "2,3,4,5").split(",")]
-    model = LinkDesignModel(spec, PAPER.l1)
+    model = TopologyInputs.of(spec).link_model(PAPER.l1)
     uniform = np.full(model.n, spec.topology.initial_density)   # a cold solve's start
     print(f"topology mesh: {model.n} elements, {model.fe.n_reduced} DOFs, built in "
           f"{model.build_s:.2f} s, linear solver {model.fe.linear_solver}")

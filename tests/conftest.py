@@ -67,11 +67,11 @@ def topology_coarse(spec, paper_lengths):
     """(spec at 4 mm, link model, {k: TopologyResult}) for k = 2, 3, 5, the default topology
     solver (ipopt.toml), cold starts."""
     from robecolo_nlp.solvers.config import load_solver_config
-    from robecolo_nlp.topology.design import LinkDesignModel, with_element_size
+    from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
     from robecolo_nlp.topology.solve import solve_topology
 
     s = with_element_size(spec, 0.004)
-    model = LinkDesignModel(s, paper_lengths.l1)
+    model = TopologyInputs.of(s).link_model(paper_lengths.l1)
     cfg = load_solver_config("ipopt.toml")
     solved = {k: solve_topology(s, paper_lengths, k, cfg, model=model, log=lambda *a: None)
               for k in (2.0, 3.0, 5.0)}

@@ -105,3 +105,43 @@ def test_no_import_cycle_between_modules():
         if node not in state:
             visit(node, [node])
     assert not cycles, cycles
+
+
+#: problem 2's entry points: they take a ``Spec`` (or its ``TopologyInputs``) and convert it
+#: on entry; nothing below them sees the spec
+SPEC_ENTRY_POINTS = {("topology/solve.py", "solve_topology"),
+                     ("topology/sweep.py", "solve_k_values")}
+
+
+def spec_readers(package=PACKAGE):
+    """(file, function, what) wherever a model or problem-2 module takes or reads a whole
+    spec: a parameter named ``spec``, or the name ``spec`` used beyond the one conversion
+    ``TopologyInputs.of(spec)`` of an entry point.  ``topology/inputs.py`` is the one
+    module that takes the spec apart."""
+    found = []
+    for sub in ("model", "topology"):
+        for path in sorted((package / sub).rglob("*.py")):
+            rel = path.relative_to(package).as_posix()
+            if rel == "topology/inputs.py":
+                continue
+            for fn in ast.walk(ast.parse(path.read_text())):
+                if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    continue
+                args = [a.arg for a in fn.args.args + fn.args.kwonlyargs]
+                if "spec" not in args:
+                    continue
+                uses = [n for n in ast.walk(fn) if isinstance(n, ast.Name) and n.id == "spec"]
+                converted = [n for n in ast.walk(fn) if isinstance(n, ast.Call)
+                             and ast.unparse(n.func) == "TopologyInputs.of"
+                             and [ast.unparse(a) for a in n.args] == ["spec"]]
+                if (rel, fn.name) in SPEC_ENTRY_POINTS and len(uses) == 1 and converted:
+                    continue
+                found.append((rel, fn.name, f"takes spec, uses it {len(uses)} time(s)"))
+    return found
+
+
+def test_each_layer_of_problem_2_gets_its_tables_not_the_spec():
+    """The link model gets the material and [topology], the robot models the robot, its
+    requirements and the material's moments, the targets [reliability]: the spec is taken
+    apart once, by ``topology.inputs.TopologyInputs``."""
+    assert spec_readers() == []

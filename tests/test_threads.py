@@ -12,19 +12,42 @@ def _blas_threads():
     return [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]
 
 
+def _another_count(before):
+    """A thread count that differs from every library's current one, so that a limit that
+    does nothing is seen (1 where BLAS runs several threads, else 2)."""
+    return 1 if any(n != 1 for n in before) else 2
+
+
+def _limited_to(n):
+    """The BLAS thread counts inside ``blas_threads(n)``; skips where this BLAS cannot run
+    n threads (a single-threaded build)."""
+    with blas_threads(n):
+        now = _blas_threads()
+    if n > 1 and all(x == 1 for x in now):
+        pytest.skip(f"this BLAS does not run {n} threads")
+    return now
+
+
 def test_blas_threads_limits_and_restores():
     np.ones((4, 4)) @ np.ones((4, 4))        # numpy's BLAS is loaded
     before = _blas_threads()
-    with blas_threads(1):
-        assert _blas_threads() and all(n == 1 for n in _blas_threads())
+    n = _another_count(before)
+    now = _limited_to(n)
+    assert now and all(x == n for x in now) and now != before
     assert _blas_threads() == before
     with blas_threads(0):                    # 0: the library's own setting
         assert _blas_threads() == before
 
 
 def test_solve_topology_runs_with_the_spec_setting(monkeypatch, spec):
+    from dataclasses import replace
+
     from robecolo_nlp.topology import solve
 
+    np.ones((4, 4)) @ np.ones((4, 4))
+    before = _blas_threads()
+    n = _another_count(before)
+    _limited_to(n)
     seen = {}
 
     def fake(*args):
@@ -32,8 +55,10 @@ def test_solve_topology_runs_with_the_spec_setting(monkeypatch, spec):
         return "result"
 
     monkeypatch.setattr(solve, "_solve_topology", fake)
-    assert solve.solve_topology(spec, None, 3.0, None) == "result"
-    assert seen["threads"] and all(n == spec.topology.blas_threads for n in seen["threads"])
+    other = replace(spec, topology=replace(spec.topology, blas_threads=n))
+    solve.solve_topology(other, None, 3.0, None)
+    assert seen["threads"] and all(x == n for x in seen["threads"])
+    assert _blas_threads() == before
 
 
 CHECK_AFTER_IPOPT = """

@@ -31,12 +31,12 @@ from ..model.stiffness import ReliabilityModel
 from ..errors import SpecError
 from ..solvers.config import (DEFAULT_SOLVER, DEFAULT_TOPOLOGY_SOLVER, SolverConfig,
                               load_solver_config, parse_solver_config, validate_options)
-from ..topology.design import LinkDesignModel, with_element_size
+from ..topology.inputs import TopologyInputs, with_element_size
 from ..topology.result import TopologyResult
 from ..topology.sweep import solve_k_values
 from ..topology.solve import solve_topology as _solve_topology
 from ..topology.sweep import final_design
-from ..topology.targets import KTarget, make_target, spec_targets
+from ..topology.targets import KTarget
 from . import cascade as _cascade
 from .inputs import lengths_of, topology_lengths
 from .runner import make_runner, solve_k_independently
@@ -77,7 +77,7 @@ def _target(spec, k, p_fail):
     if p_fail is not None:
         if k is not None:
             raise SpecError("solve_topology: give k or p_fail, not both")
-        return make_target(spec, p_fail, "probability")
+        return TopologyInputs.of(spec).target(p_fail, "probability")
     return KTarget(3.0 if k is None else k)
 
 
@@ -113,7 +113,8 @@ def solve_topology(spec, lengths, k=None, solver=DEFAULT_TOPOLOGY_SOLVER,
     if element_size is not None:
         spec = with_element_size(spec, element_size)
     tl = _lengths(spec, lengths)
-    model = LinkDesignModel(spec, tl.l1)
+    problem = TopologyInputs.of(spec)
+    model = problem.link_model(tl.l1)
     warm = None
     if warm_start is not None:
         if warm_start.rho is None or warm_start.warm_start is None:
@@ -124,7 +125,7 @@ def solve_topology(spec, lengths, k=None, solver=DEFAULT_TOPOLOGY_SOLVER,
                             f"elements, this link model {model.n}; same lengths and element "
                             f"size needed")
         warm = final_design(warm_start, model)
-    return _solve_topology(spec, tl, _target(spec, k, p_fail), solver_config(solver),
+    return _solve_topology(problem, tl, _target(problem, k, p_fail), solver_config(solver),
                            model=model, log=log, warm=warm)
 
 
@@ -140,21 +141,22 @@ def sweep(spec, lengths, k_values=None, solver=DEFAULT_TOPOLOGY_SOLVER, element_
         spec = with_element_size(spec, element_size)
     if k_values is not None and p_fail_values is not None:
         raise SpecError("sweep: give k_values or p_fail_values, not both")
+    problem = TopologyInputs.of(spec)
     if p_fail_values is not None:
-        targets = [make_target(spec, p, "probability")
+        targets = [problem.target(p, "probability")
                    for p in sorted(p_fail_values, reverse=True)]
     elif k_values is not None:
         targets = [KTarget(k) for k in k_values]
     else:   # the spec's: its k values, or its failure probabilities (reliability.target)
-        targets = spec_targets(spec)
+        targets = problem.targets()
     tl = _lengths(spec, lengths)
     cfg = solver_config(solver)
     run, made_here = _runner(runner)
     if run is None:
-        _, results = solve_k_values(spec, tl, targets, cfg, log=log)
+        _, results = solve_k_values(problem, tl, targets, cfg, log=log)
         return results
     try:
-        return solve_k_independently(run, spec, tl, targets, cfg, log=log)
+        return solve_k_independently(run, problem, tl, targets, cfg, log=log)
     finally:
         if made_here:   # a runner the caller passed stays open for the caller
             run.close()

@@ -37,12 +37,11 @@ from ..lengths.solve import solve_lengths
 from ..model.stiffness import ReliabilityModel
 from ..solvers.config import (DEFAULT_SOLVER, DEFAULT_TOPOLOGY_SOLVER, load_solver_config,
                               resolve_solver_path)
-from ..topology.design import with_element_size
+from ..topology.inputs import TopologyInputs, with_element_size
 from ..topology.part import binding_text
 from ..topology.result import TopologyResult
 from ..topology.sweep import solve_k_values
-from ..topology.targets import (in_plane_max_ud, spec_targets, target_of, target_tag,
-                                target_text)
+from ..topology.targets import in_plane_max_ud, target_of, target_tag, target_text
 from . import validate
 from .inputs import lengths_of
 from .plots import (link_shapes, mc_histogram, sag_maps, workspace_map,
@@ -187,7 +186,8 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=info,
         if paper is not None else ""))
 
     # [3] ------------------------------------------------------------------
-    targets = spec_targets(tspec)
+    problem2 = TopologyInputs.of(tspec)   # what the topology stage reads of the spec
+    targets = problem2.targets()
     k_values = targets      # solved in this order, each warm-started from the previous
     what = ", ".join(target_text(t) for t in targets)
     tl = lengths_of(paper_result, "paper") if topology_lengths == "paper" \
@@ -199,16 +199,15 @@ def run(spec, out_dir, quick=False, solver_path=DEFAULT_SOLVER, log=info,
 
     def topology_stage():
         if runner is None:
-            model, topo = solve_k_values(tspec, tl, k_values, tcfg,
+            model, topo = solve_k_values(problem2, tl, k_values, tcfg,
                                          log=lambda m: log("    " + m))
         else:
-            from ..topology.design import LinkDesignModel
             from .runner import solve_k_independently
 
             log(f"    {len(k_values)} independent solves through the "
                 f"{getattr(runner, 'name', type(runner).__name__)} runner")
-            model = LinkDesignModel(tspec, tl.l1)   # the monotone pass, the files and plots
-            topo = solve_k_independently(runner, tspec, tl, k_values, tcfg, model=model,
+            model = problem2.link_model(tl.l1)   # the monotone pass, the files and plots
+            topo = solve_k_independently(runner, problem2, tl, k_values, tcfg, model=model,
                                          log=lambda m: log("    " + m))
         for r in topo:
             data = r.to_dict()
@@ -358,11 +357,9 @@ def write_topology(out, spec, lengths, model, topo, log=info):
 def part_sag(spec, lengths, result, grid=(81, 21)):
     """(x, y, |w_C| (ny, nx)) of a result's part over its workspace at nominal moduli, from
     the part's plate compliance (``part.vertical``)."""
-    from ..model.vertical import ENTRIES, VerticalRobot
+    from ..model.vertical import ENTRIES
 
-    req, m = spec.requirements, spec.material
-    robot = VerticalRobot.from_spec(spec, lengths, fz=req.vertical_load_N, u_max=req.u_z_max_m,
-                                    shear_ratio=m.distal_shear_ratio)
+    robot = TopologyInputs.of(spec).vertical_robot(lengths)
     entries = result.extra["part"]["vertical"]["link_compliance"]["entries"]
     r = lengths.rectangle
     x = np.linspace(r["x_min"], r["x_max"], grid[0])

@@ -178,10 +178,9 @@ def topology_paths(out, targets):
 
 def cmd_solve_topology(args):
     from ..solvers.config import load_solver_config
-    from ..topology.design import with_element_size
+    from ..topology.inputs import TopologyInputs, with_element_size
     from ..topology.sweep import solve_k_values
-    from ..topology.targets import (KTarget, in_plane_max_ud, make_target, target_tag,
-                                    target_text)
+    from ..topology.targets import KTarget, in_plane_max_ud, target_tag, target_text
     from .inputs import topology_lengths
     from .plots import link_shapes
 
@@ -213,7 +212,7 @@ def cmd_solve_topology(args):
         spec = with_element_size(spec, h)
     validate.check_loads(spec)
     targets = [KTarget(k) for k in k_values] if k_values is not None else \
-        [make_target(spec, p, "probability") for p in p_values]
+        [TopologyInputs.of(spec).target(p, "probability") for p in p_values]
     k_values = targets
     cfg = load_solver_config(args.solver)
     cfg.check_problem("topology")
@@ -233,9 +232,8 @@ def cmd_solve_topology(args):
     if runner is None:
         model, results = solve_k_values(spec, lengths, k_values, cfg)
     else:
-        from ..topology.design import LinkDesignModel
-
-        model = LinkDesignModel(spec, lengths.l1)   # the monotone pass, the files and plots
+        # the monotone pass, the files and plots
+        model = TopologyInputs.of(spec).link_model(lengths.l1)
         try:
             results = solve_k_independently(runner, spec, lengths, k_values, cfg, model=model,
                                             log=info)

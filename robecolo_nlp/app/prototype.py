@@ -134,7 +134,7 @@ def _ideal_joints(spec):
 def solve_part(spec, element_size, solver, log=info):
     """Solve the k = 3 link for the paper's lengths (``solve-topology --k 3``)."""
     from ..solvers.config import load_solver_config
-    from ..topology.design import LinkDesignModel, with_element_size
+    from ..topology.inputs import TopologyInputs, with_element_size
     from ..topology.solve import solve_topology
     from ..topology.targets import KTarget
     from .inputs import topology_lengths
@@ -148,7 +148,7 @@ def solve_part(spec, element_size, solver, log=info):
     cfg = load_solver_config(solver)
     cfg.check_problem("topology")
     lengths = topology_lengths(s, "paper")
-    model = LinkDesignModel(s, lengths.l1)
+    model = TopologyInputs.of(s).link_model(lengths.l1)
     t0 = time.perf_counter()
     res = solve_topology(s, lengths, KTarget(3.0), cfg, model=model, log=log)
     wall = time.perf_counter() - t0
@@ -259,20 +259,20 @@ def predict(spec, lengths, points, c3, c6, joints):
     """Nominal in-plane |u| (mm) under 20 N along x0 and y0 and vertical |w| (mm) under
     20 N along z0 at the points, for link compliances c3, c6 (unit modulus) and the springs
     ``joints`` (a ``model.joints.JointStiffness`` or None)."""
-    from ..model.vertical import VerticalRobot
-    from ..topology.robot import RobotData, WorkspaceGrid
+    from ..topology.inputs import TopologyInputs
+    from ..topology.robot import WorkspaceGrid
 
     xs = np.array([p["x_m"] for p in points])
     ys = np.array([p["y_m"] for p in points])
-    robot = RobotData.from_spec(spec, lengths, joints=joints)
+    problem = TopologyInputs.of(spec)
+    robot = problem.robot_data(lengths, joints=joints)
     grid = WorkspaceGrid.at(lengths, xs, ys, robot.working_mode, robot.mirrored)
     c = (c3[0, 0], c3[0, 1], c3[1, 1])
     out = {}
     for key, force in (("inplane_x_mm", (LOAD_N, 0.0)), ("inplane_y_mm", (0.0, LOAD_N))):
         ux, uy = robot.nominal_deflection(grid, c, force)
         out[key] = (np.hypot(ux, uy) * 1e3).tolist()
-    vr = VerticalRobot.from_spec(spec, lengths, fz=LOAD_N, u_max=spec.requirements.u_z_max_m,
-                                 shear_ratio=spec.material.distal_shear_ratio, joints=joints)
+    vr = problem.vertical_robot(lengths, fz=LOAD_N, joints=joints)
     w = vr.deflection_grid(c6, vr.geometry_at(xs, ys))
     out["vertical_mm"] = (np.abs(np.asarray(w, float)).ravel() * 1e3).tolist()
     return out
@@ -365,7 +365,7 @@ def compare(spec, shape: PartShape, log=info):
     lengths = shape.lengths
     points = prototype_points(lengths.rectangle)
     acc = accuracy(spec, points)
-    joints = JointStiffness.values_of_spec(spec)
+    joints = JointStiffness.from_table(spec.joints)
     compliances = {}
     for material in ("isotropic", "laminate"):
         t0 = time.perf_counter()
@@ -443,7 +443,7 @@ def compare(spec, shape: PartShape, log=info):
         "noise_px": dict(MEASURED_NOISE_PX),
         "loads_N": LOAD_N,
         "joints": {"values": joints.to_dict(), "sources": SOURCES,
-                   "enabled_in_spec": JointStiffness.from_spec(spec) is not None,
+                   "enabled_in_spec": bool(spec.joints.enabled),
                    "assumption": "each leg's force crosses one bearing pair at B_i and one at "
                                  "C (each distal link on its own pair on the end-effector "
                                  "shaft); no axial (vertical) bearing compliance"},

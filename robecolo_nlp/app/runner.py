@@ -111,7 +111,7 @@ def topology_case(case):
 
     from ..solvers.config import load_solver_config
     from ..spec import load_spec
-    from ..topology.design import with_element_size
+    from ..topology.inputs import with_element_size
     from ..topology.robot import Lengths
     from ..topology.solve import solve_topology
     from ..topology.targets import in_plane_max_ud
@@ -129,7 +129,7 @@ def topology_case(case):
 
 def topology_solve(case):
     """One independent (cold) topology solve for any runner: ``case`` = dict(spec, lengths,
-    k, solver) with a Spec, Lengths and SolverConfig.  Returns the TopologyResult, part
+    k, solver) with a ``TopologyInputs`` (or a Spec), Lengths and SolverConfig.  Returns the TopologyResult, part
     included, with its final design (``warm_start``: the monotone pass restarts from it)."""
     from ..topology.solve import solve_topology
 
@@ -142,23 +142,25 @@ def solve_k_independently(runner, spec, lengths, k_values, solver_config, model=
     """The k values as independent cold solves through ``runner``, results in k order; then,
     with ``topology.monotone_k``, the monotone pass here, on ``model`` (``topology.sweep``:
     a lower k heavier than a higher one is solved again from the higher k's final design)."""
-    if spec.topology.thickness_candidates_m:
+    from ..topology.inputs import TopologyInputs
+
+    inputs = TopologyInputs.of(spec)
+    if inputs.topology.thickness_candidates_m:
         from ..errors import SpecError
 
         raise SpecError("topology.thickness_m: a list of candidates is solved as warm-started "
                         "sweeps, one per thickness; run it without a runner")
-    results = list(runner.map(topology_solve, [{"spec": spec, "lengths": lengths, "k": k,
+    results = list(runner.map(topology_solve, [{"spec": inputs, "lengths": lengths, "k": k,
                                                 "solver": solver_config} for k in k_values]))
     name = getattr(runner, "name", type(runner).__name__)
     for res in results:
         res.extra["sweep"] = {"pass": f"independent ({name} runner)", "warm_from": None}
-    if not spec.topology.monotone_k:
+    if not inputs.topology.monotone_k:
         return results
-    from ..topology.design import LinkDesignModel
     from ..topology.sweep import monotone_pass
 
-    model = model or LinkDesignModel(spec, lengths.l1)
-    return monotone_pass(results, list(k_values), spec, lengths, solver_config, model, log)
+    model = model or inputs.link_model(lengths.l1)
+    return monotone_pass(results, list(k_values), inputs, lengths, solver_config, model, log)
 
 
 def runner_from_options(name, scheduler=None):

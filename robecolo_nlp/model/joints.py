@@ -161,28 +161,16 @@ class JointStiffness:
         return cls(math.inf, math.inf, math.inf, math.inf)
 
     @classmethod
-    def from_joint_spec(cls, js):
-        """From the spec's ``joints`` table (its ``enabled`` flag not read)."""
-        d = cls()
-        return cls(float(getattr(js, "drive_torsion_Nm_per_rad", d.drive_torsion)),
-                   float(getattr(js, "drive_tilt_Nm_per_rad", d.drive_tilt)),
-                   float(getattr(js, "bearing_radial_N_per_m", d.bearing_radial)),
-                   float(getattr(js, "bearing_tilt_Nm_per_rad", d.bearing_tilt)))
+    def from_table(cls, table):
+        """The springs of a spec's ``[joints]`` table (its ``enabled`` flag not read)."""
+        return cls(float(table.drive_torsion_Nm_per_rad), float(table.drive_tilt_Nm_per_rad),
+                   float(table.bearing_radial_N_per_m), float(table.bearing_tilt_Nm_per_rad))
 
     @classmethod
-    def from_spec(cls, spec):
-        """The spec's springs where ``spec.joints.enabled``; None (ideal joints) where the
-        spec has no ``joints`` table or it is off."""
-        js = getattr(spec, "joints", None)
-        if js is None or not bool(getattr(js, "enabled", False)):
-            return None
-        return cls.from_joint_spec(js)
-
-    @classmethod
-    def values_of_spec(cls, spec):
-        """The spec's spring values whether enabled or not (the defaults without a table)."""
-        js = getattr(spec, "joints", None)
-        return cls() if js is None else cls.from_joint_spec(js)
+    def enabled_in(cls, table):
+        """The springs of a ``[joints]`` table where it is enabled; None (ideal joints)
+        where it is off."""
+        return cls.from_table(table) if table.enabled else None
 
     def to_dict(self):
         """The spec's names and values (None: an absent spring)."""

@@ -405,28 +405,23 @@ class VerticalRobot:
     joints: JointStiffness | None = None
 
     @classmethod
-    def from_spec(cls, spec, lengths, fz=20.0, u_max=None, shear_ratio=DEFAULT_SHEAR_RATIO,
-                  shear_factor=None, joints="spec"):
-        """The spec's robot, material and mirroring; the vertical load and limit are not in
-        the spec (``u_max`` None: the spec's in-plane limit).  ``joints``: "spec" (the
-        spec's ``joints`` table where enabled, else None), None or a ``JointStiffness``."""
-        m, t = spec.material, spec.topology
-        if isinstance(joints, str):
-            joints = JointStiffness.from_spec(spec)
-        beam = DistalBeam(lengths.l2, DistalLink(spec.robot.distal_diameter_m,
-                                                 t.distal_wall_thickness_m),
-                          shear_ratio, shear_factor)
-        mirrored = t.proximal_2_mirrored
+    def of(cls, lengths, distal, e_mean, e_std, mode_signs, mirrored, fz, u_max,
+           shear_ratio=DEFAULT_SHEAR_RATIO, shear_factor=None, joints=None):
+        """The five-bar out of its plane: the legs' ``DistalLink``, the moduli's mean and
+        standard deviation (Pa), the working mode's signs and the mirroring, the vertical
+        load ``fz`` (N) and limit ``u_max`` (m), the legs' G / E ``shear_ratio``, and the
+        joint springs (a ``JointStiffness``; None: ideal joints).  A spec's robot:
+        ``topology.inputs.TopologyInputs.vertical_robot``."""
+        beam = DistalBeam(lengths.l2, distal, shear_ratio, shear_factor)
         terms = None if joints is None else joints.vertical_terms(lengths.l1)
-        return cls(lengths.l0, lengths.l1, lengths.l2, beam, float(fz),
-                   spec.requirements.u_max_m if u_max is None else float(u_max),
-                   VerticalReliabilityModel(m.E_mean_Pa, m.E_std_Pa, mirrored, terms),
-                   spec.robot.mode_signs, mirrored, joints)
+        return cls(lengths.l0, lengths.l1, lengths.l2, beam, float(fz), float(u_max),
+                   VerticalReliabilityModel(e_mean, e_std, mirrored, terms),
+                   tuple(mode_signs), bool(mirrored), joints)
 
     def __post_init__(self):
         if getattr(self.reliability, "joints", None) != self.joint_terms:
             raise ValueError("VerticalRobot: its reliability model was built for other joint "
-                             "springs (VerticalRobot.from_spec builds both)")
+                             "springs (VerticalRobot.of builds both)")
 
     @property
     def joint_terms(self):

@@ -52,7 +52,8 @@ class LengthScale:
     min_hole_m: float
 
     @classmethod
-    def from_spec(cls, t):
+    def of(cls, t):
+        """The length scale of a ``[topology]`` table."""
         return length_scale(t.min_member_m, t.min_hole_m, t.element_size_m,
                             t.robust_eta_offset)
 
@@ -133,16 +134,6 @@ def length_scale(min_member, min_hole, h, eta_offset=0.25):
 
 #: coarse meshes resolve no feature below this many elements (filter radius 2.5 elements)
 MIN_FEATURE_ELEMENTS = 2.5 * 0.9425
-
-
-def with_element_size(spec, h):
-    """The spec at another mesh size; feature sizes the mesh cannot resolve are raised to
-    ``MIN_FEATURE_ELEMENTS`` elements (quick runs and tests on coarse meshes)."""
-    t = spec.topology
-    floor = MIN_FEATURE_ELEMENTS * h
-    return replace(spec, topology=replace(t, element_size_m=h,
-                                          min_member_m=max(t.min_member_m, floor),
-                                          min_hole_m=max(t.min_hole_m, floor)))
 
 
 def beta_stages(t):
@@ -253,13 +244,18 @@ PLATE_ENTRIES = (np.array([0, 0, 0, 1, 1, 2]), np.array([0, 1, 2, 1, 2, 2]))
 
 
 class LinkDesignModel:
-    """Everything that maps design densities to the link's compliance and inertia."""
+    """Everything that maps design densities to the link's compliance and inertia.
 
-    def __init__(self, spec, l1):
-        t, m = spec.topology, spec.material
+    ``material``: the links' wood (a ``[material]`` table: moduli, Poisson's ratio,
+    density, isotropic board or laminate); ``topology``: the link domain, its mesh and the
+    design's settings (a ``[topology]`` table); ``l1``: the link's length (m)."""
+
+    def __init__(self, material, topology, l1):
+        t, m = topology, material
+        self.material, self.topology = material, topology
         self.domain = LinkDomain(l1, t.link_width_m, t.hole_diameter_m, t.ring_width_m,
                                  t.thickness_m)
-        self.length_scale = LengthScale.from_spec(t)
+        self.length_scale = LengthScale.of(t)
         #: the projection the stiffness constraints hold for (docs/MODEL.md section 12):
         #: "cut" is the blueprint less ``topology.cut_tolerance_m`` at every edge
         self.constraint_design = t.constraint_design

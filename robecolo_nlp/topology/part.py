@@ -16,31 +16,44 @@ its plane (``model.vertical``), and the section says which requirement sizes the
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from ..model.vertical import ENTRIES, VerticalRobot
+from ..model.vertical import ENTRIES
 from .features import min_hole_width, min_member_width
 from .outline import outlines_mm, part_elements, rasterise
 from .result import compliance_record
-from .robot import RobotData, WorkspaceGrid
+from .robot import WorkspaceGrid
 
 #: a requirement "binds" where the part uses at least this fraction of its limit
 BINDING_UTILISATION = 0.9
 
 
-def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=2):
+def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refine=2):
     """The part of a blueprint, re-analysed (a) on the same mesh and (b) from its outline on a
     mesh ``refine`` times finer, for the reliability ``target`` (a k, or a ``targets``
-    target).  Returns (``part`` section dict, 0/1 field, outline)."""
+    target), on the workspace ``grid`` (None: ``topology.verify_grid`` of the link model).
+    ``robot``: the five-bar around the link with its vertical robot
+    (``RobotData.vertical``: the sag is always reported; it is a requirement of the part
+    with ``topology.vertical_constraint``).  Returns (``part`` section dict, 0/1 field,
+    outline)."""
     from .targets import KTarget
 
     target = target if hasattr(target, "kind") else KTarget(target)
-    t, m = spec.topology, spec.material
+    if robot.vertical is None:
+        raise ValueError("analyse_part: the robot needs its vertical model "
+                         "(TopologyInputs.robot_data(lengths, vertical=True))")
+    t, m = model.topology, model.material
+    lengths, sag_robot = robot.lengths, robot.vertical
+    vertical_constraint = bool(t.vertical_constraint)
+    if grid is None:
+        grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
     # a probability target counts a robot as failed if either requirement fails: its
     # verdict on the part reads the plate's compliance too
-    both_requirements = bool(t.vertical_constraint and target.kind == "probability")
-    robot = RobotData.from_spec(spec, lengths, vertical=both_requirements)
-    grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
+    both_requirements = bool(vertical_constraint and target.kind == "probability")
+    if not both_requirements:
+        robot = replace(robot, vertical=None)
     solid = part_elements(model, blueprint)
     lines = outlines_mm(model.mesh, blueprint)
     comp_a = model.solid_compliance(solid)
@@ -75,7 +88,7 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
     # ("void"); with the normalised filter a void strip at the edge is measured as a slot
     hole = min_hole_width(image, dmax=dmax,
                           border="void" if t.filter_boundary == "void" else "solid")
-    vertical = vertical_sag(spec, lengths, plate_b, grid, target)
+    vertical = vertical_sag(sag_robot, plate_b, grid, target)
     zz1 = model.inertia(solid)
     fine_mass = m.density_kg_m3 * t.thickness_m * fine_h ** 2 * float(solid_fine.sum())
     section = {
@@ -124,20 +137,18 @@ def analyse_part(spec, lengths, model, blueprint, target, critical=None, refine=
             vertical["satisfied"] = bool(vertical["max_ud_m"] <= vertical["limit_m"])
         section["satisfied"] = bool(verdicts[0]["satisfied"] and fine["satisfied"])
     section["binding"] = binding(section, h)
-    if t.vertical_constraint and vertical["satisfied"] is not None and \
+    if vertical_constraint and vertical["satisfied"] is not None and \
             target.kind == "k":
         # the vertical requirement is a constraint of the design: the part must meet it too
         section["satisfied"] = bool(section["satisfied"] and vertical["satisfied"])
     return section, solid, lines
 
 
-def vertical_sag(spec, lengths, comp, grid, target):
+def vertical_sag(robot, comp, grid, target):
     """The vertical deflection of C over the workspace grid for a part's plate compliance
-    ``comp`` (3 x 3 on (w, theta_x, theta_y) at B, unit modulus scale): nominal (every
+    ``comp`` (3 x 3 on (w, theta_x, theta_y) at B, unit modulus scale), on the vertical
+    robot ``robot`` (``model.vertical.VerticalRobot``: its load and limit): nominal (every
     modulus at its mean) and, for a k target, E|w| + k sigma|w|."""
-    req, m = spec.requirements, spec.material
-    robot = VerticalRobot.from_spec(spec, lengths, fz=req.vertical_load_N,
-                                    u_max=req.u_z_max_m, shear_ratio=m.distal_shear_ratio)
     c1 = np.array([comp[0, 0], comp[0, 1], comp[0, 2], comp[1, 1], comp[1, 2], comp[2, 2]])
     geom = grid.vertical_geometry
     nominal = np.abs(np.asarray(robot.deflection_grid(c1, geom), float).ravel())

@@ -96,25 +96,6 @@ class RobotData:
     #: joint and drive springs in series with the legs (``model.joints``); None: ideal joints
     joints: JointStiffness | None = None
 
-    @classmethod
-    def from_spec(cls, spec, lengths: Lengths, vertical=False, joints="spec"):
-        """``joints``: "spec" (the spec's ``joints`` table where it is enabled, else None),
-        None (ideal joints) or a ``JointStiffness``."""
-        t, m, req = spec.topology, spec.material, spec.requirements
-        if isinstance(joints, str):
-            joints = JointStiffness.from_spec(spec)
-        distal = DistalLink(spec.robot.distal_diameter_m, t.distal_wall_thickness_m)
-        return cls(lengths, distal, lengths.l2 / distal.area,
-                   distal.mass(lengths.l2, m.density_kg_m3),
-                   tuple((f[0], f[1]) for f in req.loads_N),
-                   req.u_max_m,
-                   ReliabilityModel(m.E_mean_Pa, m.E_std_Pa, t.moments),
-                   spec.robot.mode_signs, t.proximal_2_mirrored,
-                   VerticalRobot.from_spec(spec, lengths, fz=req.vertical_load_N,
-                                           u_max=req.u_z_max_m,
-                                           shear_ratio=m.distal_shear_ratio, joints=joints)
-                   if vertical else None, joints)
-
     def joint_series(self, grid: WorkspaceGrid):
         """(s_1, s_2) (m/N) of the joint springs at the grid's configurations (None: ideal
         joints)."""

@@ -1,8 +1,10 @@
 """Solving problem 2 for one reliability target: SIMP continuation, exchange on q*,
 verification, result.
 
-Flow: spec + lengths -> ``LinkDesignModel`` (FE, filter, inertia) and
-``RobotData`` (loads, moments) -> workspace grid -> the target (``targets``: k
+Flow: the spec's tables problem 2 reads (``inputs.TopologyInputs``) + lengths ->
+``LinkDesignModel`` (FE, filter, inertia: the material and ``[topology]``) and
+``RobotData`` (loads, moments: the robot, its requirements, the material's moments and the
+joints) -> workspace grid -> the target (``targets``: k
 or a failure probability) -> ``TopologyNLP`` at the current q* -> the solver
 driver named by the solver file -> the whole grid checked by the target;
 violators join q* (exchange) until it passes -> ``TopologyResult``.
@@ -20,13 +22,14 @@ from ..progress import info
 from ..solvers.config import merged
 from ..solvers.drivers import StopRule, make_driver
 from ..threads import blas_threads
-from .design import LinkDesignModel, beta_stages
+from .design import beta_stages
 from .nlp import Profile, TopologyNLP
 from .part import analyse_part
 from .restore import feasible_start
 from .result import TopologyResult
 from .geometric import GeometricConstraints
-from .robot import Lengths, RobotData, WorkspaceGrid
+from .inputs import TopologyInputs
+from .robot import Lengths, WorkspaceGrid
 from .targets import KTarget, in_plane_max_ud
 
 
@@ -69,16 +72,18 @@ GEOMETRIC_BETA = 32.0
 def solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
                    log=info, warm=None):
     """Solve problem 2 for one reliability target (``_solve_topology``), with numpy's BLAS
-    limited to ``topology.blas_threads`` threads (``robecolo_nlp.threads``)."""
-    with blas_threads(spec.topology.blas_threads):
+    limited to ``topology.blas_threads`` threads (``robecolo_nlp.threads``).  ``spec``: a
+    ``Spec`` or its ``TopologyInputs``."""
+    inputs = TopologyInputs.of(spec)
+    with blas_threads(inputs.topology.blas_threads):
         try:
-            return _solve_topology(spec, lengths, k, solver_config, model, rho0, log, warm)
+            return _solve_topology(inputs, lengths, k, solver_config, model, rho0, log, warm)
         finally:   # a shared model is left with one design variable per element
             if model is not None:
                 model.use_design_cells(1)
 
 
-def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=None,
+def _solve_topology(inputs, lengths: Lengths, k, solver_config, model=None, rho0=None,
                     log=info, warm=None):
     """Solve problem 2 for one reliability target; returns a TopologyResult (raises SolveError).
 
@@ -93,9 +98,9 @@ def _solve_topology(spec, lengths: Lengths, k, solver_config, model=None, rho0=N
     beta, with its critical configurations; its multipliers are used only with
     ``topology.warm_start_multipliers``.
     """
-    run = TopologySolve(spec, lengths, k, solver_config, model, rho0, log, warm)
+    run = TopologySolve(inputs, lengths, k, solver_config, model, rho0, log, warm)
     stages = run.stages
-    for rnd in range(spec.topology.max_exchange_rounds + 1):
+    for rnd in range(inputs.topology.max_exchange_rounds + 1):
         for stage, (p, beta) in enumerate(stages):
             run.solve_stage(rnd, stage, p, beta, last=stage == len(stages) - 1)
         stages = run.stages[-1:]   # later rounds: the final stage only
@@ -111,22 +116,22 @@ class TopologySolve:
     verification on the whole grid with the exchange of q* (``verify_and_exchange``), and
     the result with its part (``result``)."""
 
-    def __init__(self, spec, lengths, k, solver_config, model=None, rho0=None, log=info,
+    def __init__(self, inputs, lengths, k, solver_config, model=None, rho0=None, log=info,
                  warm=None):
         self.t_all = time.perf_counter()
-        self.spec, self.lengths, self.solver_config = spec, lengths, solver_config
+        self.inputs, self.lengths, self.solver_config = inputs, lengths, solver_config
         self.log, self.warm, self.rho0 = log, warm, rho0
         self.driver = make_driver(solver_config, "topology")
         self.target = target = k if hasattr(k, "kind") else KTarget(k)
         self.k = target.k if target.kind == "k" else None
         self.label = target.label
-        self.t = t = spec.topology
-        self.model = model = model or LinkDesignModel(spec, lengths.l1)
+        self.t = t = inputs.topology
+        self.model = model = model or inputs.link_model(lengths.l1)
         # the vertical requirement (docs/MODEL.md section 18) joins the design: rows
         # E|w| + k sigma|w| <= u_z_max for a k target; for a probability target a robot
         # fails if either requirement fails (its quantile row reads both)
         self.vertical = bool(t.vertical_constraint)
-        self.robot = RobotData.from_spec(spec, lengths, vertical=self.vertical)
+        self.robot = inputs.robot_data(lengths, vertical=self.vertical)
         # the stiffness rows hold for the cut design, about the blueprint: its minimum
         # member and hole are kept by the geometric rows (docs/MODEL.md section 19) from
         # topology.geometric_beta_min on; the eroded design keeps them by itself
@@ -319,7 +324,8 @@ class TopologySolve:
 
     def result(self):
         """The TopologyResult of the final design, its part analysed."""
-        spec, lengths, t, model, target = self.spec, self.lengths, self.t, self.model, self.target
+        inputs, lengths, t, model, target = self.inputs, self.lengths, self.t, self.model, \
+            self.target
         robot, grid, critical, x, design = self.robot, self.grid, self.critical, self.x, \
             self.design
         p_last, b_last = self.stages[-1]
@@ -351,7 +357,7 @@ class TopologySolve:
                               "solver_call_counts": self.solver_calls}}
         if target.kind == "probability":
             solver["profile"]["probability_constraint"] = dict(target.stats)
-        result = build_result(spec, lengths, model, robot, self.k, x, b_last, comp, critical,
+        result = build_result(inputs, lengths, model, robot, self.k, x, b_last, comp, critical,
                               grid, verification, solver, self.history, self.lam)
         result.extra["reliability"] = target.to_dict()
         if robot.joints is not None:   # the springs the design was solved with
@@ -372,9 +378,11 @@ class TopologySolve:
         result.warm_start["x"], result.warm_start["beta"] = self.x_warm, self.beta_warm
         # the part the workshop cuts, re-analysed: it, not the optimiser's design, is
         # guaranteed
-        section, result.part, result.outline_mm = analyse_part(spec, lengths, model,
+        part_robot = robot if robot.vertical is not None else \
+            inputs.robot_data(lengths, vertical=True)
+        section, result.part, result.outline_mm = analyse_part(model, part_robot,
                                                                result.rho_physical, target,
-                                                               critical)
+                                                               critical, grid)
         result.extra["part"] = section
         verification["part_satisfied"] = section["satisfied"]
         solver["success"] = bool(solver["success"] and section["satisfied"])
@@ -470,9 +478,10 @@ def _profile(fe, profile, solver_time, wall, iterations, history, lifting, plate
     return out
 
 
-def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, grid,
+def build_result(inputs, lengths, model, robot, k, x, beta, comp_unit, critical, grid,
                  verification, solver, history, lam=None):
-    t, m = spec.topology, spec.material
+    """The TopologyResult of design ``x`` at projection sharpness ``beta``."""
+    t, m = inputs.topology, inputs.material
     designs = model.designs(x, beta)
     blueprint = designs.blueprint
     ls = model.length_scale
@@ -486,10 +495,10 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
                   "density_kg_m3": m.density_kg_m3, "E_distribution": m.E_distribution,
                   "E_floor_fraction": m.E_floor_fraction,
                   "distal_shear_ratio": m.distal_shear_ratio},
-        distal_link={"diameter_m": spec.robot.distal_diameter_m,
+        distal_link={"diameter_m": inputs.robot.distal_diameter_m,
                      "wall_thickness_m": t.distal_wall_thickness_m},
-        working_mode=spec.robot.working_mode, proximal_2_mirrored=t.proximal_2_mirrored,
-        loads_N=[list(f) for f in spec.requirements.loads_N], u_max_m=robot.u_max,
+        working_mode=inputs.robot.working_mode, proximal_2_mirrored=t.proximal_2_mirrored,
+        loads_N=[list(f) for f in inputs.requirements.loads_N], u_max_m=robot.u_max,
         moments=t.moments,
         critical=[{"x": float(grid.x[i]), "y": float(grid.y[i]), "load": f"f{li + 1}",
                    "force_N": list(robot.loads[li])} for i, li in critical
@@ -513,7 +522,7 @@ def build_result(spec, lengths, model, robot, k, x, beta, comp_unit, critical, g
                           "objective_design": "dilated",
                           "constraint_design": verification["design"],
                           "eta_cut": model.eta_cut,
-                          "cut_tolerance_m": spec.topology.cut_tolerance_m},
+                          "cut_tolerance_m": t.cut_tolerance_m},
                "grayness_pct": grayness(blueprint)},
         rho=model.embed(x), rho_physical=blueprint,
         warm_start={"x": x, "beta": beta, "lam_x": None if lam is None else lam["lam_x0"],

@@ -30,7 +30,7 @@ import time
 
 from ..errors import SolveError
 from ..progress import info
-from .design import LinkDesignModel
+from .inputs import TopologyInputs
 from .solve import solve_topology
 from .targets import target_of, target_text
 
@@ -39,25 +39,28 @@ def solve_k_values(spec, lengths, k_values, solver_config, log=info, model=None)
     """A sweep of targets (k values, or ``targets`` objects) on one link model
     (``solve_k_sweep``: each warm-started from the previous design; zz1R non-decreasing in
     the strictness of the target); over the thickness candidates when
-    ``topology.thickness_m`` is a list (``thickness``).  Returns (the link model, results)."""
-    if spec.topology.thickness_candidates_m:
+    ``topology.thickness_m`` is a list (``thickness``).  ``spec``: a ``Spec`` or its
+    ``TopologyInputs``.  Returns (the link model, results)."""
+    inputs = TopologyInputs.of(spec)
+    if inputs.topology.thickness_candidates_m:
         from .thickness import solve_over_thickness
 
-        return solve_over_thickness(spec, lengths, k_values, solver_config,
+        return solve_over_thickness(inputs, lengths, k_values, solver_config,
                                     lambda s, ln, ks, cfg, lg: solve_k_values(s, ln, ks, cfg,
                                                                               log=lg),
                                     log=log)
-    model = model or LinkDesignModel(spec, lengths.l1)
-    c = model.continuation_cell_elements(spec.topology.filter_radius_per_design_cell)
+    model = model or inputs.link_model(lengths.l1)
+    c = model.continuation_cell_elements(inputs.topology.filter_radius_per_design_cell)
     log(f"  link mesh: {model.n} Q4 elements ({model.n_design} design variables"
         + (f"; on {c} x {c} cells in the continuation stages" if c > 1 else "") + "), "
         f"{model.fe.n_reduced} DOFs, built in {model.build_s:.1f} s")
-    return model, solve_k_sweep(spec, lengths, k_values, solver_config, model, log=log)
+    return model, solve_k_sweep(inputs, lengths, k_values, solver_config, model, log=log)
 
 
-def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=info, solve=None,
+def solve_k_sweep(inputs, lengths, k_values, solver_config, model, log=info, solve=None,
                   monotone=None):
-    """Results for ``k_values`` (same order), zz1R non-decreasing in k where it could be made so.
+    """Results for ``k_values`` (same order), zz1R non-decreasing in k where it could be made so
+    (``inputs``: a ``TopologyInputs`` or a ``Spec``).
 
     ``solve`` is ``solve_topology`` (replaceable for tests); ``monotone``
     defaults to ``topology.monotone_k``.  Each result carries a ``sweep``
@@ -65,21 +68,21 @@ def solve_k_sweep(spec, lengths, k_values, solver_config, model, log=info, solve
     which re-solve was tried and not kept.
     """
     solve = solve or solve_topology
-    t = spec.topology
+    t = inputs.topology
     monotone = t.monotone_k if monotone is None else monotone
     results, warm = [], None
     for k in k_values:
-        res = solve(spec, lengths, k, solver_config, model=model, log=log, warm=warm)
+        res = solve(inputs, lengths, k, solver_config, model=model, log=log, warm=warm)
         warm = res.warm_start
         res.extra["sweep"] = {"pass": "forward", "warm_from": None if not results
                               else target_text(results[-1])}
         results.append(res)
     if not monotone:
         return results
-    return monotone_pass(results, k_values, spec, lengths, solver_config, model, log, solve)
+    return monotone_pass(results, k_values, inputs, lengths, solver_config, model, log, solve)
 
 
-def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=info,
+def monotone_pass(results, k_values, inputs, lengths, solver_config, model, log=info,
                   solve=None):
     """The monotone pass over solved ``results`` (one per target of ``k_values``, same order;
     from a warm-started sweep or from independent solves through a runner): returns the
@@ -88,7 +91,7 @@ def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=in
     results = list(results)
     if len(results) < 2:
         return results
-    tolerance = spec.topology.monotone_tolerance
+    tolerance = inputs.topology.monotone_tolerance
     order = sorted(range(len(results)), key=lambda i: strictness(results[i]))
     for pos in range(len(order) - 2, -1, -1):
         i, j = order[pos], order[pos + 1]
@@ -100,7 +103,7 @@ def monotone_pass(results, k_values, spec, lengths, solver_config, model, log=in
             f"{hi_t} ({high.zz1R_kgm2:.5f}); {lo_t} again from the {hi_t} final design")
         t0 = time.perf_counter()
         try:
-            cand = solve(spec, lengths, k_values[i], solver_config, model=model, log=log,
+            cand = solve(inputs, lengths, k_values[i], solver_config, model=model, log=log,
                          warm=final_design(high, model))
         except SolveError as err:
             log(f"  monotone pass: {lo_t} re-solve failed ({err}); the forward "

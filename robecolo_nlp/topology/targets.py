@@ -220,10 +220,9 @@ def sampled_ratios(robot, grid, configs, c, e, gradient=False):
     return ratio
 
 
-def smoothed_quantile(w, level_count, h, below=0, dw=None):
+def smoothed_quantile(w, level_count, h, below=0):
     """q with below + sum_s Phi((q - w_s) / h) = level_count (a kernel-smoothed quantile;
-    ``below`` samples are known to lie below q), and dq/dw_s-weighted dq/dc when dw is given.
-    """
+    ``below`` samples are known to lie below q)."""
     w = np.asarray(w, float)
     target = level_count - below
 
@@ -232,14 +231,20 @@ def smoothed_quantile(w, level_count, h, below=0, dw=None):
 
     lo, hi = float(w.min()) - 10 * h, float(w.max()) + 10 * h
     if not target > 0:          # every active sample is above the level
-        return lo, (None if dw is None else np.zeros(dw.shape[-1]))
+        return lo
     if target >= w.size:
-        return hi, (None if dw is None else np.zeros(dw.shape[-1]))
-    q = brentq(excess, lo, hi, xtol=1e-9 * h, rtol=1e-14)
-    if dw is None:
-        return q, None
+        return hi
+    return brentq(excess, lo, hi, xtol=1e-9 * h, rtol=1e-14)
+
+
+def quantile_weights(w, q, h):
+    """dq/dw_s of ``smoothed_quantile`` (implicit differentiation: phi_s / sum phi, phi_s =
+    exp(-((q - w_s) / h)^2 / 2)), as (the robots within GRADIENT_BAND bandwidths of q,
+    their weights): the others' phi is below exp(-GRADIENT_BAND^2 / 2) of the largest."""
+    w = np.asarray(w, float)
     phi = np.exp(-0.5 * ((q - w) / h) ** 2)
-    return q, (phi @ dw) / phi.sum()
+    near = np.flatnonzero(np.abs(w - q) <= GRADIENT_BAND * h)
+    return near, phi[near] / phi.sum()
 
 
 def _relative_change(c, last):
@@ -279,7 +284,7 @@ class ProbabilityTarget:
         self.h = reliability.bandwidth_fraction
         self.seed = reliability.seed
         self.law = law
-        self.spec = reliability
+        self.reliability = reliability
         self._e = None
         self._active = None
         self._below = 0
@@ -296,7 +301,7 @@ class ProbabilityTarget:
 
     def to_dict(self):
         return {"target": "probability", "p_fail": self.p_fail,
-                "design_fraction": self.spec.design_fraction, "p_design": self.p_design,
+                "design_fraction": self.reliability.design_fraction, "p_design": self.p_design,
                 "samples": self.n_samples, "seed": self.seed, "moduli": self.law.to_dict(),
                 "bandwidth_rel": self.h, "screened_samples": self.n_keep,
                 "method": "kernel-smoothed (1 - p') sample quantile of W <= 1, W the worst "
@@ -364,18 +369,15 @@ class ProbabilityTarget:
             norm = sampled_ratios(robot, grid, configs, c, self._active)
             arg = norm.argmax(axis=1)
             w = norm[np.arange(norm.shape[0]), arg]
-            q, _ = smoothed_quantile(w, self.level_count, self.h, self._below)
-            # dq/dc = sum_s phi_s dw_s / sum_s phi_s: only the robots within GRADIENT_BAND
-            # bandwidths of q carry weight (the others' phi < exp(-GRADIENT_BAND^2 / 2))
-            near = np.flatnonzero(np.abs(w - q) <= GRADIENT_BAND * self.h)
-            phi = np.exp(-0.5 * ((q - w) / self.h) ** 2)
+            q = smoothed_quantile(w, self.level_count, self.h, self._below)
+            # dq/dc = sum_s (dq/dw_s) dw_s/dc over the robots that carry weight
+            near, weight = quantile_weights(w, q, self.h)
             dq = np.zeros(np.asarray(c).size)
             for config in np.unique(arg[near]):   # each robot at its own worst configuration
-                s_at = near[arg[near] == config]
+                at = arg[near] == config
                 _, grad = sampled_ratios(robot, grid, [configs[config]], c,
-                                         self._active[:, s_at], gradient=True)
-                dq += phi[s_at] @ grad[:, 0]
-            dq /= phi.sum()
+                                         self._active[:, near[at]], gradient=True)
+                dq += weight[at] @ grad[:, 0]
             g = (q * q - u_lim * u_lim) / (u_lim * u_lim)
             self.stats["evaluations"] += 1
             self.stats["evaluate_s"] += time.perf_counter() - t0
@@ -404,7 +406,7 @@ class ProbabilityTarget:
         most frequent first."""
         worst, where = self._grid_worst(robot, grid, c, self._active)
         overall = worst.max(axis=0)
-        q, _ = smoothed_quantile(overall, self.level_count, self.h, self._below)
+        q = smoothed_quantile(overall, self.level_count, self.h, self._below)
         load = worst.argmax(axis=0)
         tail = overall >= (q if u_min is None else min(q, u_min))
         counts = {}
@@ -447,7 +449,7 @@ class ProbabilityTarget:
             e = self.moduli[:, keep]
             worst, where = self._grid_worst(robot, grid, c, e)
             overall = worst.max(axis=0)
-            q, _ = smoothed_quantile(overall, self.level_count, self.h, below)
+            q = smoothed_quantile(overall, self.level_count, self.h, below)
             load = worst.argmax(axis=0)
             near = np.flatnonzero(overall >= min(q, 1.0) - 5 * self.h)
             new = sorted({(int(where[load[s], s]), int(load[s])) for s in near} - set(configs))
@@ -457,7 +459,7 @@ class ProbabilityTarget:
         labels, limits = robot.load_labels, robot.limits
         # per load: its own (1 - p') quantile, in metres
         per_load = {name: float(limits[li] * smoothed_quantile(
-            worst[li], self.level_count, self.h, below)[0]) for li, name in enumerate(labels)}
+            worst[li], self.level_count, self.h, below)) for li, name in enumerate(labels)}
         failures = int(np.count_nonzero(overall > 1.0))
         n_in = len(robot.loads)
         by_requirement = {"in_plane": int(np.count_nonzero(worst[:n_in].max(axis=0) > 1.0))}
@@ -479,13 +481,15 @@ class ProbabilityTarget:
         }
 
 
-def make_target(spec, value, kind=None):
-    """The target of one solve: ``kind`` "k" (value = k) or "probability" (value = p_fail);
-    by default the spec's ``reliability.target``."""
-    kind = kind or spec.reliability.target
+def make_target(kind, value, reliability=None, material=None):
+    """The target of one solve: ``kind`` "k" (value = k) or "probability" (value = p_fail,
+    the sample drawn by ``reliability`` (a ``[reliability]`` table) from ``material``'s
+    law of the moduli)."""
     if kind == "k":
         return KTarget(value)
-    return ProbabilityTarget(value, spec.reliability, ModuliLaw.from_material(spec.material))
+    if reliability is None or material is None:
+        raise ValueError("a probability target needs the reliability and material tables")
+    return ProbabilityTarget(value, reliability, ModuliLaw.from_material(material))
 
 
 def target_of(obj):
@@ -513,12 +517,3 @@ def target_text(obj):
     """``k = 3`` or ``p_fail = 0.0002``, for messages."""
     kind, value = target_of(obj)
     return f"k = {value:g}" if kind == "k" else f"p_fail = {value:g}"
-
-
-def spec_targets(spec):
-    """The targets of a sweep: the spec's k values, or its failure probabilities from the
-    loosest to the tightest (each warm-started from the previous design)."""
-    if spec.reliability.target == "k":
-        return [KTarget(k) for k in spec.topology.k_values]
-    return [make_target(spec, p, "probability")
-            for p in sorted(spec.reliability.p_fail_values, reverse=True)]

@@ -11,16 +11,9 @@ its own thickness.
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 from ..progress import info
+from .inputs import with_thickness
 from .targets import target_text
-
-
-def with_thickness(spec, thickness):
-    """The spec with one thickness (no candidates left)."""
-    return replace(spec, topology=replace(spec.topology, thickness_m=float(thickness),
-                                          thickness_candidates_m=()))
 
 
 def _row(thickness, res):
@@ -46,17 +39,18 @@ def choose(candidates):
     return kept
 
 
-def solve_over_thickness(spec, lengths, k_values, solver_config, solve_values, log=info):
-    """``solve_values(spec_t, lengths, k_values, solver_config, log)`` -> (model, results)
-    for each candidate thickness; returns (a model, the kept result per target).
+def solve_over_thickness(inputs, lengths, k_values, solver_config, solve_values, log=info):
+    """``solve_values(inputs_t, lengths, k_values, solver_config, log)`` -> (model, results)
+    for each candidate thickness (``inputs``: a ``TopologyInputs`` or a ``Spec``); returns
+    (a model, the kept result per target).
 
     The models differ only in thickness (the mesh is the same), so the first serves the
     files and plots."""
-    candidates = spec.topology.thickness_candidates_m
+    candidates = inputs.topology.thickness_candidates_m
     per_target, model = [[] for _ in k_values], None
     for th in candidates:
         log(f"  thickness {th * 1e3:g} mm:")
-        m, results = solve_values(with_thickness(spec, th), lengths, k_values, solver_config,
+        m, results = solve_values(with_thickness(inputs, th), lengths, k_values, solver_config,
                                   log)
         model = model or m
         for slot, res in zip(per_target, results):

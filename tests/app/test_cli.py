@@ -57,12 +57,20 @@ def test_bad_spec_gives_a_message_not_a_traceback(tmp_path):
     assert "requirements.u_max_m" in proc.stderr and "Traceback" not in proc.stderr
 
 
+#: each command, and an option of its own
+COMMAND_OPTIONS = {"check-lengths": "--fov-sweep", "solve-lengths": "--out",
+                   "solve-topology": "--lengths", "montecarlo": "--compliance",
+                   "run": "--topology-lengths", "compare-prototype": "--element-size"}
+
+
 @pytest.mark.slow
-def test_help_for_every_command():
-    for cmd in ("check-lengths", "solve-lengths"):
-        proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],
-                              capture_output=True, text=True, cwd=ROOT)
-        assert proc.returncode == 0 and "usage" in proc.stdout
+@pytest.mark.parametrize("cmd", sorted(COMMAND_OPTIONS))
+def test_help_for_every_command(cmd):
+    """Each command's help, from a subprocess: its own usage line and its own options."""
+    proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert f"robecolo_nlp {cmd}" in proc.stdout and COMMAND_OPTIONS[cmd] in proc.stdout
 
 
 @pytest.mark.slow
@@ -71,14 +79,6 @@ def test_api_example_script_runs():
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Monte Carlo:" in proc.stdout and "satisfied True" in proc.stdout
-
-
-@pytest.mark.slow
-def test_help_for_the_new_commands():
-    for cmd in ("solve-topology", "montecarlo", "run"):
-        proc = subprocess.run([sys.executable, "-m", "robecolo_nlp", cmd, "--help"],
-                              capture_output=True, text=True, cwd=ROOT)
-        assert proc.returncode == 0 and "usage" in proc.stdout
 
 
 def test_montecarlo_refuses_a_lengths_file(tmp_path, capsys):

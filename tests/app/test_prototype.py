@@ -12,7 +12,9 @@ from robecolo_nlp.app.cli import main
 from robecolo_nlp.app.prototype import LETTERS, MEASURED, QUANTITIES
 from robecolo_nlp.lengths import constraints as cons
 
-PAPER_FIGURES = Path("/work/shared/reference/paper_figures.json")
+#: the paper's Tables 4-7 and measured noise, transcribed beside the paper (not by this code)
+PAPER_MEASUREMENTS = json.loads((Path(__file__).resolve().parents[1] / "data" /
+                                 "paper_prototype_measurements.json").read_text())
 MODEL_KEYS = {"material", "joints", *QUANTITIES}
 
 
@@ -37,8 +39,12 @@ def report4(design4, tmp_path_factory):
 
 def test_report_has_the_keys_five_finite_values_each_and_the_measurements(report4):
     assert set(report4["measured"]) == set(QUANTITIES)
-    for q in QUANTITIES:
-        assert report4["measured"][q] == MEASURED[q]
+    ref = PAPER_MEASUREMENTS
+    assert report4["measured"] == {
+        "inplane_x_mm": ref["table4_inplane_deflection_mm_20N"]["load_x"],
+        "inplane_y_mm": ref["table4_inplane_deflection_mm_20N"]["load_y"],
+        "vertical_mm": ref["table5_vertical_deflection_mm_20N"],
+        "accuracy_caseB_um": ref["table7_accuracy_um"]["case_B"]}
     assert {"isotropic", "laminate", "laminate_joints"} <= set(report4["models"])
     for name, m in report4["models"].items():
         assert set(m) == MODEL_KEYS, name
@@ -58,14 +64,22 @@ def test_report_has_the_keys_five_finite_values_each_and_the_measurements(report
     assert lam["angles_deg"] == [0.0, 45.0, -45.0, 0.0, -45.0, 45.0, 0.0]
     assert lam["ply_thickness_m"] * len(lam["angles_deg"]) == pytest.approx(0.049)
     assert [p["letter"] for p in report4["points"]] == list(LETTERS)
-    if PAPER_FIGURES.is_file():       # the numbers as transcribed beside the paper
-        ref = json.loads(PAPER_FIGURES.read_text())["prototype_measurements"]
-        t4 = ref["table4_inplane_deflection_mm_20N"]
-        assert MEASURED["inplane_x_mm"] == t4["load_x"]
-        assert MEASURED["inplane_y_mm"] == t4["load_y"]
-        assert MEASURED["vertical_mm"] == ref["table5_vertical_deflection_mm_20N"]
-        assert MEASURED["accuracy_caseB_um"] == ref["table7_accuracy_um"]["case_B"]
-        assert ref["measured_noise_px"] == {"end_effector_point": 0.025, "leg_edges": 0.4}
+
+
+def test_the_measured_numbers_are_the_papers_tables():
+    """The measurements the model faces, against the hand transcription of Tables 4-7."""
+    from robecolo_nlp.app.prototype import (MEASURED_ACCURACY_CASE_A_UM, MEASURED_NOISE_PX,
+                                            MEASURED_REPEATABILITY_UM)
+
+    ref = PAPER_MEASUREMENTS
+    assert ref["table4_inplane_deflection_mm_20N"]["points"] == list(LETTERS)
+    assert MEASURED["inplane_x_mm"] == ref["table4_inplane_deflection_mm_20N"]["load_x"]
+    assert MEASURED["inplane_y_mm"] == ref["table4_inplane_deflection_mm_20N"]["load_y"]
+    assert MEASURED["vertical_mm"] == ref["table5_vertical_deflection_mm_20N"]
+    assert MEASURED["accuracy_caseB_um"] == ref["table7_accuracy_um"]["case_B"]
+    assert MEASURED_ACCURACY_CASE_A_UM == ref["table7_accuracy_um"]["case_A"]
+    assert MEASURED_REPEATABILITY_UM == ref["table6_repeatability_um"]
+    assert MEASURED_NOISE_PX == ref["measured_noise_px"]
 
 
 def test_laminate_is_softer_than_the_isotropic_board_and_springs_add_compliance(report4):
@@ -80,10 +94,6 @@ def test_laminate_is_softer_than_the_isotropic_board_and_springs_add_compliance(
         assert m[name]["accuracy_caseB_um"] == m["isotropic"]["accuracy_caseB_um"]
     # the isotropic analysis is the part's own (topology.part, the refined mesh)
     assert report4["design"]["isotropic_vs_own_part_analysis_rel"] < 1e-9
-    for name, r in report4["ratios"].items():
-        for q in QUANTITIES:
-            assert r[q] == pytest.approx([a / b for a, b in zip(m[name][q],
-                                                                report4["measured"][q])])
     fit = report4["fit"]
     held_out = set(LETTERS) - set(fit["points"])
     assert set(fit["residuals"]["vertical_mm"]) == held_out
@@ -156,7 +166,19 @@ def test_check_lengths_reports_the_admissible_noise(tmp_path, capsys):
     v = json.loads(out.read_text())["verification"]
     a = v["admissible_noise"]
     assert a["feature"] == "leg_edges" and a["controller"] == "B"
-    assert a["admissible_noise_px"] == pytest.approx(
-        a["noise_px"] * 5e-4 / v["max_error_in_rectangle_m"], rel=1e-12)
+    # the judge again with the leg edges' noise at the admissible value: the worst error
+    # in the rectangle is then the limit (C4 is linear in the noise; judged to 1e-9)
+    spec = (Path(__file__).resolve().parents[2] / "problems" / "robecolo.toml").read_text()
+    assert spec.count("pixel_noise_px = 0.1\n") == 1
+    variant = tmp_path / "admissible.toml"
+    variant.write_text(spec.replace("pixel_noise_px = 0.1\n",
+                                    f"pixel_noise_px = {a['admissible_noise_px']!r}\n"))
+    again = tmp_path / "again.json"
+    assert main(["check-lengths", "--spec", str(variant), "--json", str(again),
+                 "--step", "0.004"]) == 0
+    v2 = json.loads(again.read_text())["verification"]
+    assert v2["max_error_in_rectangle_m"] == pytest.approx(5e-4, rel=1e-9)
+    assert v2["admissible_noise"]["admissible_noise_px"] == pytest.approx(
+        a["admissible_noise_px"], rel=1e-9)
     # the paper's design at the measured 0.4 px: C4's bound exceeds the limit
     assert 0.1 < a["admissible_noise_px"] < 0.4

@@ -12,10 +12,10 @@ Each case runs ``main(argv)`` in-process and is classified:
 * ``data lost``  an input, or a file that existed before, changed or vanished;
 * ``other``      a clean-looking failure with the wrong exit code or several lines.
 
-``test_zz_count_table`` tallies the cases that ran into the table the issue
-asks for (``-s`` prints it; ``ROBUSTNESS_TABLE=path`` writes it as Markdown) and
-requires zero in every column but the first three.  Signals are tested in
-subprocesses (a real SIGINT / SIGTERM).
+Each case requires its own outcome to be ``result`` or ``clean``; after the module the
+``robustness_table`` fixture tallies the cases that ran into a table (``-s`` prints it;
+``ROBUSTNESS_TABLE=path`` writes it as Markdown).  Signals are tested in subprocesses (a
+real SIGINT / SIGTERM).
 """
 import copy
 import hashlib
@@ -719,13 +719,24 @@ def count_table(outcomes):
     return total, "\n".join(lines)
 
 
-def test_zz_count_table():
-    """Runs last in this module: the table of every case that ran (see the module doc)."""
-    if not OUTCOMES:
-        pytest.skip("no robustness case ran")
-    total, table = count_table(OUTCOMES)
-    print("\n" + table)
-    if os.environ.get("ROBUSTNESS_TABLE"):
-        Path(os.environ["ROBUSTNESS_TABLE"]).write_text(table + "\n")
-    assert all(total[c] == 0 for c in ("tracebacks", "silent", "hangs", "data lost", "other")), \
-        table
+@pytest.fixture(scope="module", autouse=True)
+def robustness_table():
+    """After the module's cases: the table of every case that ran (``-s`` prints it;
+    ``ROBUSTNESS_TABLE=path`` writes it as Markdown).  Each case asserts its own outcome."""
+    yield
+    if OUTCOMES:
+        _, table = count_table(OUTCOMES)
+        print("\n" + table)
+        if os.environ.get("ROBUSTNESS_TABLE"):
+            Path(os.environ["ROBUSTNESS_TABLE"]).write_text(table + "\n")
+
+
+def test_the_count_table_puts_each_outcome_in_its_column():
+    total, table = count_table({"a": ("run", "result"), "b": ("run", "clean"),
+                                "c": ("montecarlo", "traceback"), "d": ("run", "hang")})
+    assert total == {"inputs tried": 4, "correct results": 1, "clean errors": 1,
+                     "tracebacks": 1, "silent": 0, "hangs": 1, "data lost": 0, "other": 0}
+    rows = table.splitlines()
+    assert rows[2] == "| montecarlo | 1 | 0 | 0 | 1 | 0 | 0 | 0 | 0 |"
+    assert rows[3] == "| run | 3 | 1 | 1 | 0 | 0 | 1 | 0 | 0 |"
+    assert rows[4].startswith("| **all** | **4** |")

@@ -334,7 +334,8 @@ def test_checker_carries_the_joint_springs():
 
     from robecolo_nlp.model.joints import JointStiffness
     from robecolo_nlp.spec import load_spec
-    from robecolo_nlp.topology.robot import Lengths, RobotData, WorkspaceGrid
+    from robecolo_nlp.topology.inputs import TopologyInputs
+    from robecolo_nlp.topology.robot import Lengths, WorkspaceGrid
     from robecolo_nlp.topology.targets import sampled_deflections
 
     springs = JointStiffness()
@@ -342,7 +343,7 @@ def test_checker_carries_the_joint_springs():
     sprung = dc_replace(ideal, joints=springs)
     e, _ = sample_moduli(np.random.default_rng(21), 400, E, S)
     lengths = Lengths(ideal.l0, ideal.l1, ideal.l2, ideal.rectangle, "paper")
-    robot = RobotData.from_spec(load_spec(), lengths, joints=springs)
+    robot = TopologyInputs.of(load_spec()).robot_data(lengths, joints=springs)
     grid = WorkspaceGrid.build(lengths, (41, 11), robot.working_mode, robot.mirrored)
     ours = worst_deflection(sprung, e, grid.x, grid.y)
     c = ideal.link_compliance * ideal.modulus_Pa

@@ -113,14 +113,16 @@ def test_a_bad_report_names_the_field(report, tmp_path, path, value, words):
 
 
 def test_the_in_plane_numbers_are_those_of_the_robots(report, robot):
-    """The typed report carries the numbers run_montecarlo computed (its sample again)."""
-    from robecolo_nlp.checks.montecarlo import worst_deflection
+    """The typed report's worst deflections against the checker's slow loop reference (full
+    2 x 2 algebra per robot and configuration) for the first 30 robots of its sample (the
+    same seed and law), to 1e-10: two routes through the same arithmetic in another order."""
+    from ..checks.test_montecarlo import _direct_worst
 
     rng = np.random.default_rng(7)
     e, _ = robot.law.sample(rng, N)
     r = robot.rectangle
     gx, gy = np.meshgrid(np.linspace(r["x_min"], r["x_max"], 21),
                          np.linspace(r["y_min"], r["y_max"], 6))
-    worst = worst_deflection(robot, e, gx.ravel(), gy.ravel())
-    np.testing.assert_array_equal(report.worst, worst)
-    assert report.requirements.in_plane.unacceptable == int(np.sum(worst > robot.u_max))
+    first = _direct_worst(robot, e[:, :30], gx.ravel(), gy.ravel())
+    np.testing.assert_allclose(report.worst[:30], first, rtol=1e-10)
+    assert report.requirements.in_plane.unacceptable == int(np.sum(report.worst > robot.u_max))

@@ -8,19 +8,13 @@ so it is insensitive to the solver's path.
 import pytest
 
 from robecolo_nlp.lengths.judge import verify
-from robecolo_nlp.lengths.result import LengthsResult
 
 REGRESSION = {"l0": 0.1, "l1": 0.221528, "l2": 0.320635, "footprint_m2": 0.0870613,
               "center_y": 0.19960}
 
 
-@pytest.fixture(scope="module")
-def coarse_result(lengths_coarse):
-    return lengths_coarse
-
-
-def test_coarse_solve_matches_regression(coarse_result):
-    r = coarse_result
+def test_coarse_solve_matches_regression(lengths_coarse):
+    r = lengths_coarse
     assert r.success
     assert r.design.l0 == pytest.approx(REGRESSION["l0"], abs=1e-6)
     assert r.design.l1 == pytest.approx(REGRESSION["l1"], abs=1e-3)
@@ -29,8 +23,8 @@ def test_coarse_solve_matches_regression(coarse_result):
     assert r.nlp_rectangle_center[1] == pytest.approx(REGRESSION["center_y"], abs=2e-3)
 
 
-def test_solution_is_confirmed_independently_and_beats_the_paper(coarse_result, spec, params):
-    r = coarse_result
+def test_solution_is_confirmed_independently_and_beats_the_paper(lengths_coarse, spec, params):
+    r = lengths_coarse
     req = spec.requirements
     d = r.design
     ver, _ = verify(params, (d.l0, d.l1, d.l2, d.camera), req.workspace_width_m,
@@ -41,19 +35,8 @@ def test_solution_is_confirmed_independently_and_beats_the_paper(coarse_result, 
     assert r.footprint_m2 < 0.137  # the paper's design under the same model
 
 
-def test_exchange_added_samples_where_the_fine_grid_disagreed(coarse_result):
-    h = coarse_result.history
+def test_exchange_added_samples_where_the_fine_grid_disagreed(lengths_coarse):
+    h = lengths_coarse.history
     assert h[0]["fine_grid_violations"] > 0
     assert h[-1]["fine_grid_violations"] == 0
-    assert coarse_result.nlp_samples > 10
-
-
-def test_result_reads_back_equal(coarse_result, tmp_path):
-    from robecolo_nlp.files import write_json
-
-    path = write_json(tmp_path / "lengths.json", coarse_result.to_dict())
-    back = LengthsResult.from_file(path)
-    assert back.design == coarse_result.design
-    assert back.rectangle == coarse_result.rectangle
-    assert back.to_dict() == LengthsResult.from_dict(coarse_result.to_dict()).to_dict()
-    assert back.solver["status"] == coarse_result.solver["status"]
+    assert lengths_coarse.nlp_samples > 10

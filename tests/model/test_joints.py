@@ -11,7 +11,8 @@ from robecolo_nlp.model.joints import (BEARING_7004C, JointReliabilityModel, Joi
                                        angular_contact_pair, deflection as joint_deflection)
 from robecolo_nlp.model.kinematics import posture
 from robecolo_nlp.model.stiffness import ReliabilityModel, deflection, leg_geometry
-from robecolo_nlp.topology.robot import Lengths, RobotData, WorkspaceGrid
+from robecolo_nlp.topology.inputs import TopologyInputs
+from robecolo_nlp.topology.robot import Lengths, WorkspaceGrid
 
 L0, L1, L2 = 0.125, 0.28, 0.40
 MODE = (1, -1)
@@ -252,24 +253,29 @@ def _lengths():
 
 
 def test_spec_without_or_with_disabled_joints_gives_ideal_joints(spec):
-    assert JointStiffness.from_spec(SimpleNamespace()) is None
-    off = SimpleNamespace(joints=SimpleNamespace(enabled=False, drive_torsion_Nm_per_rad=1.0))
-    assert JointStiffness.from_spec(off) is None
-    on = SimpleNamespace(joints=SimpleNamespace(
-        enabled=True, drive_torsion_Nm_per_rad=3e4, drive_tilt_Nm_per_rad=6e4,
-        bearing_radial_N_per_m=2e8, bearing_tilt_Nm_per_rad=7e4))
-    assert JointStiffness.from_spec(on) == JointStiffness(3e4, 6e4, 2e8, 7e4)
-    assert JointStiffness.values_of_spec(SimpleNamespace()) == JointStiffness()
-    expected = None if not getattr(getattr(spec, "joints", None), "enabled", False) else 1
-    robot = RobotData.from_spec(spec, _lengths(), vertical=True)
-    assert (robot.joints is None) == (expected is None)
+    values = dict(drive_torsion_Nm_per_rad=3e4, drive_tilt_Nm_per_rad=6e4,
+                  bearing_radial_N_per_m=2e8, bearing_tilt_Nm_per_rad=7e4)
+    off = SimpleNamespace(enabled=False, **values)
+    assert JointStiffness.enabled_in(off) is None
+    assert JointStiffness.from_table(off) == JointStiffness(3e4, 6e4, 2e8, 7e4)
+    on = SimpleNamespace(enabled=True, **values)
+    assert JointStiffness.enabled_in(on) == JointStiffness(3e4, 6e4, 2e8, 7e4)
+    tables = dict(robot=spec.robot, requirements=spec.requirements, material=spec.material,
+                  topology=spec.topology, reliability=spec.reliability)
+    assert TopologyInputs.of(SimpleNamespace(**tables)).joints is None   # no [joints] table
+    assert TopologyInputs.of(SimpleNamespace(**tables, joints=on)).joints == \
+        JointStiffness(3e4, 6e4, 2e8, 7e4)
+    # the shipped spec keeps the joints off: both robot models have ideal joints
+    assert spec.joints.enabled is False
+    robot = TopologyInputs.of(spec).robot_data(_lengths(), vertical=True)
+    assert robot.joints is None and robot.vertical.joints is None
 
 
 def test_springs_off_leave_the_robot_numbers_bit_identical(spec):
     """RobotData / VerticalRobot without springs evaluate exactly the ideal-joint formulas
     (the same code, not merely the same values to round-off)."""
     lengths = _lengths()
-    robot = RobotData.from_spec(spec, lengths, vertical=True, joints=None)
+    robot = TopologyInputs.of(spec).robot_data(lengths, vertical=True, joints=None)
     assert robot.joints is None and robot.vertical.joints is None
     grid = WorkspaceGrid.build(lengths, (9, 3), robot.working_mode, robot.mirrored)
     c = np.concatenate([[C1[0, 0], C1[0, 1], C1[1, 1]], PLATE])
@@ -291,7 +297,7 @@ def test_springs_off_leave_the_robot_numbers_bit_identical(spec):
     assert np.array_equal(np.asarray(u), np.asarray(deflection(
         grid.posture, (a1, a2), robot.b, (spec.material.E_mean_Pa,) * 4, (20.0, 0.0))))
     # rigid springs through the springs' code: the same values to round-off
-    rigid = RobotData.from_spec(spec, lengths, vertical=True, joints=JointStiffness.rigid())
+    rigid = TopologyInputs.of(spec).robot_data(lengths, vertical=True, joints=JointStiffness.rigid())
     assert np.allclose(rigid.ud_grid(grid, c, 3.0), ud, rtol=1e-12, atol=0.0)
 
 
@@ -301,8 +307,8 @@ def test_springs_enter_the_constraint_rows_with_exact_derivatives(spec):
     from tests.finite_differences import best_relative_error
 
     lengths = _lengths()
-    ideal = RobotData.from_spec(spec, lengths, vertical=True, joints=None)
-    robot = RobotData.from_spec(spec, lengths, vertical=True, joints=SPRINGS)
+    ideal = TopologyInputs.of(spec).robot_data(lengths, vertical=True, joints=None)
+    robot = TopologyInputs.of(spec).robot_data(lengths, vertical=True, joints=SPRINGS)
     grid = WorkspaceGrid.build(lengths, (9, 3), robot.working_mode, robot.mirrored)
     c = np.concatenate([[C1[0, 0], C1[0, 1], C1[1, 1]], PLATE])
     ud, ud0 = robot.ud_grid(grid, c, 3.0), ideal.ud_grid(grid, c, 3.0)
@@ -353,7 +359,7 @@ def test_robot_with_springs_survives_pickling(spec):
     import pickle
 
     lengths = _lengths()
-    robot = RobotData.from_spec(spec, lengths, vertical=True, joints=SPRINGS)
+    robot = TopologyInputs.of(spec).robot_data(lengths, vertical=True, joints=SPRINGS)
     grid = WorkspaceGrid.build(lengths, (5, 2), robot.working_mode, robot.mirrored)
     c = np.concatenate([[C1[0, 0], C1[0, 1], C1[1, 1]], PLATE])
     before = robot.ud_grid(grid, c, 3.0)

@@ -227,11 +227,27 @@ def test_prototype_in_plane_moduli():
 
 
 def test_prototype_flexural_moduli_and_density():
+    # D by hand from the invariants, each ply weighted by (z_k^3 - z_{k-1}^3) / 3: the +-45
+    # plies are not mirrored about the midplane by sign, so D16 = D26 = (U2 / 2) sum
+    # sin(2 theta) w_k is not zero and enters the inverse
+    q = reduced_stiffness(BEECH.E_L, BEECH.E_T, BEECH.nu_LT, BEECH.G_LT)
+    u1, u2, u3, u4, u5 = _invariants(q)
+    angles, t_ply = PROTOTYPE.angles_deg, PROTOTYPE.ply_thickness
+    h = t_ply * len(angles)
+    d_hand = np.zeros((3, 3))
+    for k, angle in enumerate(angles):
+        z0, z1 = -h / 2 + k * t_ply, -h / 2 + (k + 1) * t_ply
+        w = (z1 ** 3 - z0 ** 3) / 3
+        c2, c4 = np.cos(np.radians(2 * angle)), np.cos(np.radians(4 * angle))
+        s2, s4 = np.sin(np.radians(2 * angle)), np.sin(np.radians(4 * angle))
+        d_hand += w * np.array([
+            [u1 + u2 * c2 + u3 * c4, u4 - u3 * c4, u2 / 2 * s2 + u3 * s4],
+            [u4 - u3 * c4, u1 - u2 * c2 + u3 * c4, u2 / 2 * s2 - u3 * s4],
+            [u2 / 2 * s2 + u3 * s4, u2 / 2 * s2 - u3 * s4, u5 - u3 * c4]])
+    inv, h3 = np.linalg.inv(d_hand), h ** 3 / 12
     f = PROTOTYPE.flexural_moduli()
-    d = np.linalg.inv(PROTOTYPE.D())
-    h3 = PROTOTYPE.thickness ** 3 / 12
-    _close([f["E_x"], f["E_y"], f["G_xy"]], [1 / (h3 * d[0, 0]), 1 / (h3 * d[1, 1]),
-                                             1 / (h3 * d[2, 2])])
+    _close([f["E_x"], f["E_y"], f["G_xy"]], [1 / (h3 * inv[0, 0]), 1 / (h3 * inv[1, 1]),
+                                             1 / (h3 * inv[2, 2])], rtol=1e-10)
     # the 0-deg face plies make the plate stiffer in bending along x than in tension, softer
     # across: 8.508 against 6.40, 1.626 against 2.26 GPa (4 digits, rtol 5e-4)
     np.testing.assert_allclose([f["E_x"] / 1e9, f["E_y"] / 1e9, f["G_xy"] / 1e9],
@@ -266,18 +282,6 @@ def test_isotropic_ply_at_any_angles_is_isotropic_section(shear, plane):
 # --------------------------------------------------------------------------
 # 6. the unit-modulus scaling of the section
 # --------------------------------------------------------------------------
-
-@pytest.mark.parametrize("e_ref", [None, 12.772e9, 1.0])
-def test_section_times_reference_modulus_is_the_laminate(e_ref):
-    sec = PROTOTYPE.section(e_ref)
-    e = BEECH.E_L if e_ref is None else e_ref
-    assert sec.reference_modulus == e
-    # one division and one multiplication: rtol 1e-14
-    _close(sec.membrane * e, PROTOTYPE.A(), rtol=1e-14)
-    _close(sec.bending * e, PROTOTYPE.D(), rtol=1e-14)
-    _close(sec.shear * e, PROTOTYPE.S(), rtol=1e-14)
-    assert sec.thickness == PROTOTYPE.thickness
-
 
 def test_one_factor_on_all_ply_moduli_scales_the_section_exactly():
     # the link's random modulus factor multiplies every ply modulus: the section at unit

@@ -8,6 +8,7 @@ from robecolo_nlp.model import vertical as V
 from robecolo_nlp.model.kinematics import posture
 from robecolo_nlp.model.moduli import ModuliLaw
 from robecolo_nlp.model.stiffness import DistalLink
+from robecolo_nlp.topology.inputs import TopologyInputs
 from robecolo_nlp.topology.robot import Lengths
 
 L0, L1, L2 = 0.125, 0.28, 0.40
@@ -515,9 +516,10 @@ def test_robot_from_the_shipped_spec_and_pickling(spec):
     model survives pickling (process runners) with its CasADi functions rebuilt."""
     import pickle
 
-    robot = V.VerticalRobot.from_spec(spec, Lengths(L0, L1, L2, {}))
+    robot = TopologyInputs.of(spec).vertical_robot(Lengths(L0, L1, L2, {}))
     assert robot.mirrored == spec.topology.proximal_2_mirrored
-    assert robot.working_mode == MODE and robot.u_max == spec.requirements.u_max_m
+    assert robot.working_mode == MODE and robot.u_max == spec.requirements.u_z_max_m
+    assert robot.fz == spec.requirements.vertical_load_N
     assert robot.beam.link.diameter == spec.robot.distal_diameter_m
     geom = robot.geometry_at([0.0, 0.3], [0.4, 0.45])
     robot.row_function(3.0, 0.0)

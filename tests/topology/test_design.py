@@ -25,7 +25,8 @@ def test_coarse_meshes_cap_the_final_beta(spec):
     whole list at 1 mm and finer, up to 64 at 2 mm and 32 at 4 mm, whatever set the mesh."""
     from dataclasses import replace
 
-    from robecolo_nlp.topology.design import beta_stages, with_element_size
+    from robecolo_nlp.topology.design import beta_stages
+    from robecolo_nlp.topology.inputs import with_element_size
 
     t = spec.topology
     assert beta_stages(t) == t.beta_continuation and t.beta_continuation[-1] == 128.0
@@ -74,3 +75,29 @@ def test_design_cell_size_follows_the_filter_radius(spec):
     assert design_cell_elements(0.00637, 0.0005, 3.0) == 4
     assert design_cell_elements(0.00637, 0.001, 0.0) == 1   # 0: one per element
     assert design_cell_elements(0.003, 0.001, 3.0) == 1
+
+
+@pytest.mark.parametrize("h", [0.004, 0.002])
+def test_the_solid_links_mass_and_inertia_are_the_stadiums_less_its_holes(spec, h):
+    """Closed forms about A for the stadium (a w x l1 rectangle and two half-discs of radius
+    w / 2) less the two holes; the element staircase may be off by up to half the outline's
+    length times h in area, the tolerance here."""
+    import math
+
+    from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
+
+    t, m, l1 = spec.topology, spec.material, 0.28
+    model = TopologyInputs.of(with_element_size(spec, h)).link_model(l1)
+    w, R, r = t.link_width_m, t.link_width_m / 2, t.hole_diameter_m / 2
+    rho_t = m.density_kg_m3 * t.thickness_m
+    half_disc = math.pi * R * R / 2
+    area = l1 * w + math.pi * R * R - 2 * math.pi * r * r
+    polar = (w * l1 ** 3 / 3 + l1 * w ** 3 / 12                  # the rectangle
+             + math.pi * R ** 4 / 4                               # the half-disc at A
+             + math.pi * R ** 4 / 4 + half_disc * (l1 ** 2 + 8 * l1 * R / (3 * math.pi))
+             - 2 * math.pi * r ** 4 / 2 - math.pi * r * r * l1 ** 2)   # the holes
+    outline = 2 * l1 + 2 * math.pi * R + 2 * 2 * math.pi * r
+    tolerance = 0.5 * outline * h / area
+    solid = np.ones(model.n)
+    assert float(model.element_mass @ solid) == pytest.approx(rho_t * area, rel=tolerance)
+    assert model.inertia(solid) == pytest.approx(rho_t * polar, rel=tolerance)

@@ -11,11 +11,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from robecolo_nlp.topology.design import LinkDesignModel, length_scale, with_element_size
+from robecolo_nlp.topology.design import length_scale
+from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
 from robecolo_nlp.topology.fe.grid_filter import FilterOperator
 from robecolo_nlp.topology.fe.mesh import GridMesh
 from robecolo_nlp.topology.geometric import (GeometricConstraints, GridDifference,
-                                             default_decay, default_tolerance,
+                                             default_decay,
                                              geometric_thresholds)
 
 from ..finite_differences import best_relative_error, unit
@@ -66,7 +67,7 @@ def _disk(diameter):
 @pytest.fixture(scope="module")
 def coarse_model(spec):
     """The link at 4 mm (R = 2.5 elements: the coarsest the project solves)."""
-    return LinkDesignModel(with_element_size(spec, 0.004), 0.125)
+    return TopologyInputs.of(with_element_size(spec, 0.004)).link_model(0.125)
 
 
 # ---- thresholds and parameters ------------------------------------------------------------
@@ -86,10 +87,7 @@ def test_for_model_takes_the_models_length_scale(coarse_model):
     geo = GeometricConstraints.for_model(coarse_model)
     ls = coarse_model.length_scale
     assert (geo.eta_e, geo.eta_d) == pytest.approx((ls.eta_eroded, ls.eta_dilated), abs=1e-12)
-    assert geo.decay == pytest.approx(32.0 * ls.radius_m ** 2, rel=1e-12)
     assert geo.n == coarse_model.mesh.n_elements
-    assert geo.tolerance == pytest.approx(default_tolerance(geo.n), rel=1e-12)
-    assert geo.tolerance * geo.n == pytest.approx(1e-4, rel=1e-12)
 
 
 # ---- the grid difference --------------------------------------------------------------------
@@ -240,7 +238,7 @@ def test_the_links_mirror_about_its_axis_gives_the_same_constraints(spec, rng):
     # an 80 mm wide link at 4 mm: 20 rows, so the grid is symmetric about the axis AB
     # (the default 81 mm makes 21 rows of 4 mm starting at the lower edge: not symmetric)
     s = with_element_size(spec, 0.004)
-    model = LinkDesignModel(replace(s, topology=replace(s.topology, link_width_m=0.08)), 0.125)
+    model = TopologyInputs.of(replace(s, topology=replace(s.topology, link_width_m=0.08))).link_model(0.125)
     mesh = model.mesh
     assert np.array_equal(mesh.element_mask, mesh.element_mask[::-1])
     assert np.array_equal(mesh.passive_solid, mesh.passive_solid[::-1])

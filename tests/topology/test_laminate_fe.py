@@ -8,7 +8,8 @@ import pytest
 
 from robecolo_nlp.errors import SpecError
 from robecolo_nlp.model.laminate import PROTOTYPE
-from robecolo_nlp.topology.design import LinkDesignModel, section_of, with_element_size
+from robecolo_nlp.topology.design import section_of
+from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
 from robecolo_nlp.topology.fe.link import CondensedLink, TieGroup
 from robecolo_nlp.topology.fe.mesh import rectangle_mesh
 from robecolo_nlp.topology.fe.plate import CondensedPlateLink
@@ -43,8 +44,9 @@ def test_in_plane_strip_bends_with_the_laminates_E_x():
     w = L ** 3 / (3 * e_x * T * b ** 3 / 12) + L / (5.0 / 6.0 * g_xy * T * b)
     assert c[1, 1] == pytest.approx(w, rel=0.025)
     assert abs(c[1, 1] / (w * e_x * T / SECTION.membrane[0, 0]) - 1) > 0.1
-    # in physical units at the mean modulus: E_x of the stack, 6.4 GPa (model.laminate)
-    assert e_x * E_REF == pytest.approx(PROTOTYPE.in_plane_moduli()["E_x"], rel=1e-9)
+    # in physical units at the mean modulus: E_x of the stack, 6.40 GPa (the hand value of
+    # tests/model/test_laminate.py, 3 digits)
+    assert e_x * E_REF == pytest.approx(6.40e9, rel=2e-3)
 
 
 def test_plate_strip_bends_with_the_laminates_reduced_D11():
@@ -69,9 +71,9 @@ def test_the_spec_selects_the_laminate_and_checks_its_thickness(spec):
         section_of(lam, 0.05)                          # seven 7 mm plies are 49 mm
     s = with_element_size(replace(spec, material=lam,
                                   topology=replace(spec.topology, thickness_m=0.049)), 0.004)
-    model = LinkDesignModel(s, 0.28)
-    iso = LinkDesignModel(with_element_size(replace(
-        spec, topology=replace(spec.topology, thickness_m=0.049)), 0.004), 0.28)
+    model = TopologyInputs.of(s).link_model(0.28)
+    iso = TopologyInputs.of(with_element_size(replace(
+        spec, topology=replace(spec.topology, thickness_m=0.049)), 0.004)).link_model(0.28)
     ones = np.ones(model.n)
     # the laminate is softer in the link's plane than the isotropic 12.77 GPa board: along
     # the link (E_x 6.4 GPa) about twice as compliant at the solid link's tip

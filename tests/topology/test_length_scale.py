@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from robecolo_nlp.topology.design import LinkDesignModel
+from robecolo_nlp.topology.inputs import TopologyInputs
 from robecolo_nlp.topology.features import min_hole_width, min_member_width
 from robecolo_nlp.topology.outline import part_elements
 
@@ -18,7 +18,7 @@ def test_measured_features_of_a_small_cantilever_meet_the_request(spec):
     t = replace(spec.topology, element_size_m=0.001, link_width_m=0.04, hole_diameter_m=0.016,
                 constraint_design="eroded",
                 ring_width_m=0.004, min_member_m=0.004, min_hole_m=0.004)
-    model = LinkDesignModel(replace(spec, topology=t), 0.12)
+    model = TopologyInputs.of(replace(spec, topology=t)).link_model(0.12)
     assert model.length_scale.radius_m == pytest.approx(0.004 / 0.9425, rel=1e-3)
     n = model.n_design
     c_solid, _, _ = model.compliance(np.ones(n), 3.0, 1.0, sensitivities=False)

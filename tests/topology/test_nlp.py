@@ -4,11 +4,26 @@ against the direct one, the adaptive asymptotes."""
 import numpy as np
 import pytest
 
-from robecolo_nlp.topology.design import LinkDesignModel
 from robecolo_nlp.topology.nlp import TopologyNLP
-from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
+from robecolo_nlp.topology.inputs import TopologyInputs
+from robecolo_nlp.topology.robot import WorkspaceGrid
 from robecolo_nlp.topology.targets import KTarget
 from ..finite_differences import best_relative_error, unit
+
+
+def mma_curvature_by_differences(slope, s):
+    """d2/dx2 at x0 of MMA's approximation p / (U - x) + q / (x - L) of a function of slope
+    ``slope`` (Svanberg 1987: p = s^2 max(slope, 0), q = s^2 max(-slope, 0), U - x0 = x0 - L
+    = s), by central differences with the step 1e-4 s: truncation ~1e-8 and round-off
+    ~1e-8 relative, hence the tests' 1e-6."""
+    slope, s = np.asarray(slope, float), np.broadcast_to(np.asarray(s, float), np.shape(slope))
+    p, q = s * s * np.maximum(slope, 0.0), s * s * np.maximum(-slope, 0.0)
+
+    def approx(t):                # t = x - x0
+        return p / (s - t) + q / (s + t)
+
+    eps = 1e-4 * s
+    return (approx(eps) - 2.0 * approx(0.0) + approx(-eps)) / (eps * eps)
 
 
 @pytest.mark.slow
@@ -22,8 +37,8 @@ def test_vertical_rows_gradients_through_the_plate_adjoint(coarse, rng, PAPER, d
     s, _ = coarse
     s = replace(s, topology=replace(s.topology, linear_solver="superlu", rho_min=1e-3,
                                     constraint_design=design))
-    model = LinkDesignModel(s, PAPER.l1)
-    robot = RobotData.from_spec(s, PAPER, vertical=True)
+    model = TopologyInputs.of(s).link_model(PAPER.l1)
+    robot = TopologyInputs.of(s).robot_data(PAPER, vertical=True)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     critical = [(0, 0), (440, 1), (0, 2), (225, 2)]
     nlp = TopologyNLP(model, robot, grid, critical, KTarget(3.0), 3.0, 8.0, 0.0, 1.0, 1.0,
@@ -57,9 +72,9 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
     # factor has no iterative refinement)
     # factor), and rho_min = 1e-3 keeps the stiffness matrix well conditioned
     s = replace(s, topology=replace(s.topology, linear_solver="superlu", rho_min=1e-3))
-    model = LinkDesignModel(s, PAPER.l1)
+    model = TopologyInputs.of(s).link_model(PAPER.l1)
     model.use_design_cells(cells)
-    robot = RobotData.from_spec(s, PAPER)
+    robot = TopologyInputs.of(s).robot_data(PAPER)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     nlp = TopologyNLP(model, robot, grid, [(0, 0), (440, 1)], KTarget(3.0), 3.0, 8.0, 0.0, 1.0, 1.0,
                       0.0)
@@ -98,11 +113,14 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
     for i in rng.choice(sensitive, 4, replace=False):
         assert best_relative_error(lambda z: model.compliance(z, 3.0, 8.0)[0], x,
                                    unit(x.size, i), dc[:, i]) < 1e-3
-    # the diagonal Hessian: MMA's convex curvature 2 (lam_f |df| + sum lam_i |dg_i|) / s
+    # the diagonal Hessian: the curvature of MMA's approximation of each function, weighted
+    # by its multiplier (the objective's factor 2 here)
     lam = np.array([0.3, 1.7])
     hd = nlp.hessian_diagonal(x, 2.0, lam)
-    np.testing.assert_allclose(hd, 2.0 / nlp.asymptote * (2.0 * np.abs(df) + lam @ np.abs(dg)),
-                               rtol=1e-9, atol=1e-9 * hd.max())
+    s = nlp.asymptote
+    expect = mma_curvature_by_differences(2.0 * df, s) + sum(
+        li * mma_curvature_by_differences(row, s) for li, row in zip(lam, dg))
+    np.testing.assert_allclose(hd, expect, rtol=1e-6, atol=1e-6 * hd.max())
     assert np.all(hd > 0)
 
 
@@ -115,7 +133,7 @@ def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):
     from robecolo_nlp.topology.nlp import LiftedCompliance
 
     s, model = coarse
-    robot = RobotData.from_spec(s, PAPER)
+    robot = TopologyInputs.of(s).robot_data(PAPER)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     critical = [(0, 0), (440, 1), (200, 0), (220, 1)]
     nlp = TopologyNLP(model, robot, grid, critical, KTarget(3.0), 3.0, 8.0, 0.0, 1.0,
@@ -161,8 +179,10 @@ def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):
     nu = np.array([0.1, -0.2, 0.3])
     hv = lifted.hessian(z, 2.0, np.concatenate([nu, lam]))
     f, df = nlp.objective(x)
-    expect = 2.0 / nlp.asymptote * (2.0 * np.abs(df) + np.abs(nu) @ np.abs(J[:3, :n]))
-    np.testing.assert_allclose(hv[:n], expect, rtol=1e-9, atol=1e-9 * expect.max())
+    expect = mma_curvature_by_differences(2.0 * df, nlp.asymptote) + sum(
+        abs(nk) * mma_curvature_by_differences(row, nlp.asymptote)
+        for nk, row in zip(nu, J[:3, :n]))
+    np.testing.assert_allclose(hv[:n], expect, rtol=1e-6, atol=1e-6 * expect.max())
     assert hv.size == problem.casadi_options["hess_lag"].sparsity_out(0).nnz() == n + 6
 
 
@@ -181,4 +201,5 @@ def test_adaptive_asymptotes_follow_mma_rule():
     np.testing.assert_allclose(nlp._asymptotes, [0.5 * 0.7 * 0.7 * 1.2 * 1.2, 0.5, 0.5])
     nlp._df = np.array([1.0, -2.0, 0.0])
     h = nlp.mma_curvature(1.0, np.zeros(0), None)
-    np.testing.assert_allclose(h[:2], 2.0 / nlp._asymptotes[:2] * np.array([1.0, 2.0]))
+    np.testing.assert_allclose(h, mma_curvature_by_differences(nlp._df, nlp._asymptotes),
+                               rtol=1e-6, atol=1e-9)

@@ -74,6 +74,16 @@ def part_elements_from(field, mesh):
     return ((field >= 0.5) | mesh.passive).astype(float)
 
 
+def test_the_part_is_the_blueprint_at_one_half_with_its_rings(spec, rng):
+    from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
+
+    model = TopologyInputs.of(with_element_size(spec, 0.004)).link_model(0.28)
+    field = rng.uniform(0.0, 1.0, model.n)
+    field[:5] = 0.5                                  # the level itself is solid
+    np.testing.assert_array_equal(part_elements(model, field),
+                                  part_elements_from(field, model.mesh))
+
+
 def test_svg_paths_are_the_outlines_in_mm():
     import xml.etree.ElementTree as ET
 
@@ -88,17 +98,19 @@ def test_svg_paths_are_the_outlines_in_mm():
 
 
 def test_part_reanalysis_equals_the_fe_on_the_same_densities(topology_coarse, paper_lengths):
-    from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
+    from robecolo_nlp.topology.inputs import TopologyInputs
+    from robecolo_nlp.topology.robot import WorkspaceGrid
 
     s, model, solved = topology_coarse
     res = solved[3.0]
-    section, solid, _ = analyse_part(s, paper_lengths, model, res.rho_physical, 3.0)
-    np.testing.assert_array_equal(solid, part_elements(model, res.rho_physical))
+    part_robot = TopologyInputs.of(s).robot_data(paper_lengths, vertical=True)
+    section, solid, _ = analyse_part(model, part_robot, res.rho_physical, 3.0)
+    np.testing.assert_array_equal(solid, part_elements_from(res.rho_physical, model.mesh))
     # an independent evaluation: SIMP weights of the 0/1 field, the FE, the robot model
     comp, _ = model.fe.analyse(model.rho_min + (1 - model.rho_min) * solid, False)
     np.testing.assert_allclose(section["link_compliance_same_mesh"]["matrix"],
                                comp / s.material.E_mean_Pa, rtol=1e-12)
-    robot = RobotData.from_spec(s, paper_lengths)
+    robot = TopologyInputs.of(s).robot_data(paper_lengths)
     grid = WorkspaceGrid.build(paper_lengths, (41, 11), robot.working_mode, robot.mirrored)
     ud = robot.ud_grid(grid, (comp[0, 0], comp[0, 1], comp[1, 1]), 3.0)
     assert section["max_ud_m"]["same_mesh"]["f1"] == pytest.approx(ud[0].max(), rel=1e-12)
@@ -114,8 +126,11 @@ def test_part_reanalysis_equals_the_fe_on_the_same_densities(topology_coarse, pa
 
 
 def test_a_part_that_misses_u_max_is_not_satisfied(topology_coarse, paper_lengths):
+    from robecolo_nlp.topology.inputs import TopologyInputs
+
     s, model, _ = topology_coarse
     rings_only = np.where(model.passive, 1.0, 0.0)
-    section, _, _ = analyse_part(s, paper_lengths, model, rings_only, 3.0)
+    robot = TopologyInputs.of(s).robot_data(paper_lengths, vertical=True)
+    section, _, _ = analyse_part(model, robot, rings_only, 3.0)
     assert not section["satisfied"]
     assert max(section["max_ud_m"]["same_mesh"].values()) > 1e-3

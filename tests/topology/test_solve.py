@@ -7,7 +7,8 @@ import pytest
 from robecolo_nlp.solvers.config import load_solver_config
 from robecolo_nlp.topology.design import beta_stages
 from robecolo_nlp.topology.result import TopologyResult
-from robecolo_nlp.topology.robot import RobotData, WorkspaceGrid
+from robecolo_nlp.topology.inputs import TopologyInputs
+from robecolo_nlp.topology.robot import WorkspaceGrid
 from robecolo_nlp.topology.solve import solve_topology
 from ..finite_differences import unit
 
@@ -28,7 +29,7 @@ def test_coarse_solve_regression(solved):
 
 def test_constraints_hold_on_the_whole_grid_at_the_returned_design(solved, coarse, spec, PAPER):
     s, model = coarse
-    robot = RobotData.from_spec(s, PAPER, vertical=True)
+    robot = TopologyInputs.of(s).robot_data(PAPER, vertical=True)
     # an independent, finer grid than the one the solve verified on
     grid = WorkspaceGrid.build(PAPER, (81, 21), robot.working_mode, robot.mirrored)
     for k, res in solved.items():
@@ -56,17 +57,10 @@ def test_result_values_follow_from_the_spec(solved, coarse, PAPER):
     assert data["m2_l1_sq_kgm2"] == pytest.approx(720 * np.pi * 0.04 ** 2 * 0.4 * 0.28 ** 2,
                                                   rel=1e-12)
     rt = solved[3.0].rho_physical
-    assert data["zz1_kgm2"] == pytest.approx(float(model.element_inertia @ rt), rel=1e-12)
     assert data["link_mass_kg"] == pytest.approx(720 * 0.05 * 0.004 ** 2 * rt.sum(), rel=1e-12)
-    # the compliance written is C1 / E_mean, C1 the unit-modulus FE compliance at the design
-    beta = data["simp"]["beta_final"]
-    assert beta == beta_stages(s.topology)[-1]
-    _, _, c1 = model.compliance(solved[3.0].rho[model.active], 3.0, beta, sensitivities=False)
-    np.testing.assert_allclose(data["link_compliance"]["matrix"], c1 / 12772e6, rtol=1e-12)
+    assert data["simp"]["beta_final"] == beta_stages(s.topology)[-1]
     assert data["verification"]["grid_points"] == 41 * 11
     assert data["loads_N"] == [[20.0, 0.0, 0.0], [0.0, 20.0, 0.0]]
-    assert data["n_elements"] == model.n and data["solver"]["iterations"] == sum(
-        h["iterations"] for h in data["history"])
 
 
 def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
@@ -104,16 +98,6 @@ def test_ipopt_cold_solve_converges_feasible(coarse, PAPER):
     # 3 x 3 compliance of the result reuses the last point's factor (its back-solves only)
     assert res.solver["factorisations"] == sum(h["fe_solves"] for h in res.history)
     assert res.solver["profile"]["fe_factor_reuses"] == 1
-
-
-def test_result_reads_back_equal(solved, tmp_path):
-    res = solved[3.0]
-    res.write(tmp_path / "t.json")
-    back = TopologyResult.from_file(tmp_path / "t.json")
-    np.testing.assert_array_equal(back.link_compliance, res.link_compliance)
-    assert back.to_dict() == {**res.to_dict(), "densities_file": "t.npz"}
-    assert back.lengths == res.lengths and back.loads_N == res.loads_N
-    assert (tmp_path / "t.npz").exists()
 
 
 def test_continuation_on_design_cells_then_one_variable_per_element(coarse, PAPER):

@@ -10,8 +10,9 @@ from robecolo_nlp.checks.montecarlo import (RobotDescription, run_montecarlo, wi
 from robecolo_nlp.errors import SpecError
 from robecolo_nlp.model.moduli import ModuliLaw
 from robecolo_nlp.spec import parse_spec
-from robecolo_nlp.topology.robot import Lengths, RobotData, WorkspaceGrid
-from robecolo_nlp.topology.targets import (KTarget, ProbabilityTarget, make_target,
+from robecolo_nlp.topology.inputs import TopologyInputs
+from robecolo_nlp.topology.robot import Lengths, WorkspaceGrid
+from robecolo_nlp.topology.targets import (KTarget, ProbabilityTarget,
                                            sampled_deflections, sampled_ratios, sampled_vertical,
                                            smoothed_quantile, target_tag)
 
@@ -24,7 +25,7 @@ E, S = 12.772e9, 2043.5e6
 
 @pytest.fixture(scope="module")
 def setting(spec):
-    robot = RobotData.from_spec(spec, PAPER)
+    robot = TopologyInputs.of(spec).robot_data(PAPER)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     checker = _robot()
     c = checker.link_compliance * checker.modulus_Pa
@@ -33,7 +34,7 @@ def setting(spec):
 
 def _probability(spec, p, **changes):
     s = replace(spec, reliability=replace(spec.reliability, target="probability", **changes))
-    return s, make_target(s, p)
+    return s, TopologyInputs.of(s).target(p)
 
 
 def test_sampled_deflections_equal_the_checkers_worst(setting):
@@ -62,12 +63,32 @@ def test_deflection_gradient_against_finite_differences(setting):
 
 def test_smoothed_quantile_is_the_sample_quantile_for_a_small_bandwidth():
     w = np.random.default_rng(5).gamma(5.0, 1.0, 100_000)
-    q, _ = smoothed_quantile(w, 0.99 * w.size, 1e-4)
+    q = smoothed_quantile(w, 0.99 * w.size, 1e-4)
     assert q == pytest.approx(np.quantile(w, 0.99), rel=1e-3)
     # samples counted below, not carried: the same quantile
     order = np.sort(w)
-    q_top, _ = smoothed_quantile(order[-5000:], 0.99 * w.size, 1e-4, below=w.size - 5000)
+    q_top = smoothed_quantile(order[-5000:], 0.99 * w.size, 1e-4, below=w.size - 5000)
     assert q_top == pytest.approx(q, rel=1e-12)
+
+
+def test_quantile_weights_are_its_derivative_by_finite_differences():
+    """dq/dw_s of the smoothed quantile against central differences of q itself (tolerance
+    1e-6 relative: brentq solves q to 1e-9 h, the step is 1e-3 h); the robots left out
+    of the band carry no weight that would show in a sum of 1 (1e-12)."""
+    from robecolo_nlp.topology.targets import quantile_weights
+
+    w = np.random.default_rng(11).normal(1.0, 0.05, 4000)
+    h, level = 0.002, 0.97 * w.size   # the shipped bandwidth_fraction
+    q = smoothed_quantile(w, level, h)
+    near, weight = quantile_weights(w, q, h)
+    assert weight.sum() == pytest.approx(1.0, abs=1e-12) and near.size < w.size / 4
+    step = 1e-3 * h
+    for s in near[np.argsort(-weight)[:5]]:
+        up, down = w.copy(), w.copy()
+        up[s] += step
+        down[s] -= step
+        fd = (smoothed_quantile(up, level, h) - smoothed_quantile(down, level, h)) / (2 * step)
+        assert weight[near == s][0] == pytest.approx(fd, rel=1e-6)
 
 
 def test_probability_constraint_gradient_against_finite_differences(setting):
@@ -122,8 +143,11 @@ def test_lognormal_has_the_mean_and_sd_and_no_truncation():
 def test_target_sizes_and_tags(spec):
     _, t = _probability(spec, 2e-4)
     assert t.p_design == pytest.approx(0.85 * 2e-4)
-    assert t.n_samples == int(np.ceil(1000 / (0.85 * 2e-4)))
-    assert t.n_keep == int(np.ceil(10 * t.n_tail)) and t.n_tail == pytest.approx(1000, rel=1e-3)
+    # the smallest sample with samples_per_failure = 1000 robots expected above the level
+    assert t.n_samples * t.p_design >= 1000 > (t.n_samples - 1) * t.p_design
+    assert t.n_tail == pytest.approx(1000, rel=1e-3)
+    # carried through a stage: screen_factor = 10 times the tail, within the sample
+    assert 10 * t.n_tail <= t.n_keep < 10 * t.n_tail + 1 and t.n_keep <= t.n_samples
     assert target_tag(t) == "p0.0002" and target_tag(KTarget(3)) == "k3"
 
 
@@ -168,15 +192,15 @@ def test_checker_refuses_the_optimisers_seed():
 @pytest.mark.parametrize("design", ["eroded", "blueprint"])
 def test_probability_row_through_the_nlp_against_finite_differences(spec, design):
     """dg/dx of the probability row: quantile -> c -> FE -> SIMP -> projection -> filter."""
-    from robecolo_nlp.topology.design import LinkDesignModel, with_element_size
+    from robecolo_nlp.topology.inputs import with_element_size
     from robecolo_nlp.topology.nlp import TopologyNLP
 
     s = with_element_size(spec, 0.004)
     s = replace(s, topology=replace(s.topology, linear_solver="superlu", rho_min=1e-3,
                                     constraint_design=design))
     s, target = _probability(s, 0.05, samples_per_failure=200)
-    model = LinkDesignModel(s, PAPER.l1)
-    robot = RobotData.from_spec(s, PAPER)
+    model = TopologyInputs.of(s).link_model(PAPER.l1)
+    robot = TopologyInputs.of(s).robot_data(PAPER)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     rng = np.random.default_rng(8)
     x = rng.uniform(0.4, 0.9, model.n_design)
@@ -239,7 +263,7 @@ def test_k_target_rows_equal_the_grid_deflections_and_their_derivatives(setting)
 def vertical_setting(spec):
     from ..model.test_vertical import coupled_c1
 
-    robot = RobotData.from_spec(spec, PAPER, vertical=True)
+    robot = TopologyInputs.of(spec).robot_data(PAPER, vertical=True)
     grid = WorkspaceGrid.build(PAPER, (41, 11), robot.working_mode, robot.mirrored)
     checker = _robot()
     c = checker.link_compliance * checker.modulus_Pa
@@ -323,7 +347,7 @@ def test_sampled_deflections_carry_the_joint_springs(spec, vertical_setting):
 
     robot, grid, _, c9 = vertical_setting
     springs = JointStiffness()
-    sprung = RobotData.from_spec(spec, PAPER, vertical=True, joints=springs)
+    sprung = TopologyInputs.of(spec).robot_data(PAPER, vertical=True, joints=springs)
     assert sprung.joints is springs and sprung.vertical.joints is springs
     e, _ = ModuliLaw("normal", E, S).sample(np.random.default_rng(12), 5)
     configs = [(j, li) for li in range(3) for j in (0, 205, 450)]

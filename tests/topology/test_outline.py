@@ -28,7 +28,7 @@ import pytest
 from robecolo_nlp.topology.fe.mesh import LinkDomain
 from robecolo_nlp.topology.outline import (HOLES_LAYER, OUTER_LAYER, dxf_text,
                                            export_outline, outline_loops, outlines_mm,
-                                           part_elements, signed_area)
+                                           signed_area)
 
 DOMAIN = LinkDomain(0.12, width=0.04, hole_diameter=0.02, ring_width=0.003)
 
@@ -131,7 +131,8 @@ def test_the_solved_part_has_the_area_of_its_elements(topology_coarse, tmp_path)
     res = solved[3.0]
     h_mm = s.topology.element_size_m * 1e3
     part = res.part.sum() * h_mm ** 2     # the part's elements x the element area (mm^2)
-    np.testing.assert_array_equal(res.part, part_elements(model, res.rho_physical))
+    # the part: the blueprint thresholded at 0.5, the passive rings solid
+    np.testing.assert_array_equal(res.part, ((res.rho_physical >= 0.5) | model.mesh.passive))
     # the outline the workshop gets: the blueprint's 0.5 level set (module docstring)
     export_outline(res.outline_mm, tmp_path / "part")
     loops = _loops(_read(tmp_path / "part.dxf"))
