@@ -109,10 +109,10 @@ def main():
         per_k = {}
         for name, spec in specs.items():
             t0 = time.perf_counter()
-            _, results = solve_k_values(spec, lengths[name], list(spec.topology.k_values), cfg,
+            _, results = solve_k_values(spec, lengths[name], list(spec.reliability.k_values), cfg,
                                         log=lambda *a: None)
             rows = [topo_row(r) for r in results]
-            for k, row in zip(spec.topology.k_values, rows):
+            for k, row in zip(spec.reliability.k_values, rows):
                 per_k.setdefault(k, []).append(row["zz1R_kgm2"])
             print(f"rounding/sweep {name:9s} zz1R " + " / ".join(
                 f"{r['zz1R_kgm2']:.6f}" for r in rows) + ", it " + " / ".join(

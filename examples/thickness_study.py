@@ -1,5 +1,5 @@
 """The link's thickness as a design choice: each candidate solved for each k, the lightest
-part that meets both requirements kept (``topology.thickness_m`` as a list).
+part that meets both requirements kept (``link.thickness_m`` as a list).
 
     python examples/thickness_study.py OUT_DIR [--lengths paper] [--element-size 0.001]
         [--thickness 0.042,0.049,0.056] [--k 2,3,4,5]
@@ -28,9 +28,9 @@ def numbers(text):
 
 def solve(args):
     spec = rn.load_spec(args.spec)
-    spec = replace(spec, topology=replace(spec.topology, element_size_m=args.element_size,
-                                          thickness_m=args.thickness[0],
-                                          thickness_candidates_m=tuple(args.thickness)))
+    spec = replace(spec, topology=replace(spec.topology, element_size_m=args.element_size),
+                   link=replace(spec.link, thickness_m=args.thickness[0],
+                                thickness_candidates_m=tuple(args.thickness)))
     results = rn.sweep(spec, args.lengths, k_values=args.k)
     for res in results:
         res.write(args.out / f"topology_{target_tag(res)}.json")

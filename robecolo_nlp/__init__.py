@@ -15,7 +15,7 @@ from .progress import show_progress
 from .spec import LengthDesign, load_spec
 from .topology.result import TopologyResult
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 __all__ = ["LengthDesign", "LengthsResult", "SolveError", "SpecError", "TopologyResult",
            "check_lengths", "load_spec", "make_runner", "montecarlo", "run_cascade",
            "show_progress", "solve_lengths", "solve_topology", "solver_config", "sweep",

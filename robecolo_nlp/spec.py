@@ -534,6 +534,9 @@ class RobotSpec:
     distal_diameter_m: float = number(0.08, P, "m", ge=1e-3, le=1.0, required=True, doc=(
         "Diameter of the cylindrical distal legs (paper Section 3.3: 80 mm); from a 1 mm rod "
         "to a 1 m tube."))
+    distal_wall_thickness_m: Optional[float] = number(None, P, "m", ge=1e-4, le=0.5,
+                                                      optional=True, doc=(
+        "Wall thickness of hollow distal legs; absent: solid legs."))
     leg_axis_height_m: float = number(0.0, P, "m", ge=-1.0, le=1.0, doc=(
         "Height of the leg axes above the plane of the end-effector (0: coplanar); within "
         "1 m either way."))
@@ -841,7 +844,7 @@ class MaterialSpec:
         "Laminate: grain angle of each ply to the link's axis, bottom to top (paper "
         "Section 5.1)."))
     ply_thickness_m: float = number(0.007, P, "m", ge=5e-4, le=0.1, doc=(
-        "Laminate: thickness of one ply (7 plies x 7 mm = 49 mm; topology.thickness_m must "
+        "Laminate: thickness of one ply (7 plies x 7 mm = 49 mm; link.thickness_m must "
         "agree)."))
     ply_plane: str = choice("LT", ("LT", "LR"), P, doc=(
         "Laminate: the plies' plane, LT (flat-sawn) or LR (quarter-sawn)."))
@@ -876,28 +879,25 @@ def _thickness_type():
                                    else "<number>")]
 
 
-def _topology_post(t):
-    if t.hole_diameter_m >= t.link_width_m:
-        raise _fail(f"must be smaller than topology.link_width_m = {_fmt(t.link_width_m)}",
-                    key="hole_diameter_m", value=t.hole_diameter_m)
-    values = {"penalty": t.continuation[-1]}
-    if isinstance(t.thickness_m, tuple):
-        values.update(thickness_m=t.thickness_m[0],
-                      thickness_candidates_m=t.thickness_m if len(t.thickness_m) > 1 else ())
-    return _set(t, **values)
+def _link_post(link):
+    if link.hole_diameter_m >= link.width_m:
+        raise _fail(f"must be smaller than link.width_m = {_fmt(link.width_m)}",
+                    key="hole_diameter_m", value=link.hole_diameter_m)
+    if isinstance(link.thickness_m, tuple):
+        return _set(link, thickness_m=link.thickness_m[0],
+                    thickness_candidates_m=link.thickness_m if len(link.thickness_m) > 1 else ())
+    return link
 
 
-@spec_table(post=_topology_post, moved={
-    "filter_radius_m": ("removed; the filter radius follows from topology.min_member_m and "
-                        "topology.min_hole_m (docs/MODEL.md section 12)")})
-class TopologySpec:
-    element_size_m: float = number(0.001, S, "m", ge=1e-4, le=0.02, doc=(
-        "Side of the square Q4 elements of the link mesh (1 mm: 22 231 elements for "
-        "l1 = 0.28 m)."))
-    link_width_m: float = number(0.081, P, "m", ge=1e-3, le=1.0, doc=(
+@spec_table(post=_link_post)
+class LinkSpec:
+    """The proximal links as the workshop cuts them: their outline, board, smallest features
+    and the cutter's tolerance (paper Section 4.3; ours where the paper is silent)."""
+
+    width_m: float = number(0.081, P, "m", ge=1e-3, le=1.0, doc=(
         "Width of the stadium outline of a proximal link (ours)."))
     hole_diameter_m: float = number(0.06, P, "m", ge=1e-3, le=1.0, doc=(
-        "Diameter of the joint holes; smaller than link_width_m."))
+        "Diameter of the joint holes; smaller than width_m."))
     ring_width_m: float = number(0.006, P, "m", ge=0.0, le=0.5, doc=(
         "Width of the solid ring kept around each joint hole (ours: >= min_member_m)."))
     thickness_m: float = Decl(
@@ -909,25 +909,56 @@ class TopologySpec:
          _number_text(_THICKNESS, "m")),
         default=0.05, unit="m", range=_THICKNESS)
     thickness_candidates_m: tuple = derived((), doc=(
-        "The candidate thicknesses when topology.thickness_m is a list of two or more."),
-        instead="give topology.thickness_m = [..] (a list of candidates)")
-    penalty: float = derived(3.0, doc="The SIMP penalty: the last entry of continuation.",
-                             instead="the penalty is the last entry of topology.continuation")
-    continuation: tuple = numbers((3.0,), S, ge=1.0, le=6.0, length=(1, 20), doc=(
-        "SIMP penalty steps; the last is the penalty of the design."))
-    rho_min: float = number(1e-6, S, gt=0.0, le=0.1, doc="Smallest element density (void).")
+        "The candidate thicknesses when link.thickness_m is a list of two or more."),
+        instead="give link.thickness_m = [..] (a list of candidates)")
     min_member_m: float = number(0.006, P, "m", ge=1e-4, le=0.5, doc=(
         "Smallest member width the part may have (ours: a 6 mm router bit); the filter "
         "radius and projection thresholds follow (docs/MODEL.md section 12)."))
     min_hole_m: float = number(0.006, P, "m", ge=1e-4, le=0.5, doc=(
         "Smallest hole the part may have (the same router bit)."))
+    cut_tolerance_m: float = number(0.0002, P, "m", ge=0.0, le=0.002, doc=(
+        "A router's or laser's deviation per edge (ours: 0.2 mm)."))
+    proximal_2_mirrored: bool = flag(True, P, doc=(
+        "The second proximal link is the mirror image of the first."))
+
+
+def _topology_post(t):
+    return _set(t, penalty=t.continuation[-1])
+
+
+#: the [topology] keys that moved to [link], [robot] and [reliability] (physical inputs
+#: apart from the solver's settings)
+_MOVED_FROM_TOPOLOGY = {
+    "link_width_m": "link.width_m", "hole_diameter_m": "link.hole_diameter_m",
+    "ring_width_m": "link.ring_width_m", "thickness_m": "link.thickness_m",
+    "min_member_m": "link.min_member_m", "min_hole_m": "link.min_hole_m",
+    "cut_tolerance_m": "link.cut_tolerance_m", "proximal_2_mirrored": "link.proximal_2_mirrored",
+    "distal_wall_thickness_m": "robot.distal_wall_thickness_m",
+    "k_values": "reliability.k_values"}
+
+
+@spec_table(post=_topology_post, moved={
+    "filter_radius_m": ("removed; the filter radius follows from link.min_member_m and "
+                        "link.min_hole_m (docs/MODEL.md section 12)"),
+    **{old: f"moved to [{new.split('.')[0]}] as {new}"
+       for old, new in _MOVED_FROM_TOPOLOGY.items()}})
+class TopologySpec:
+    """How problem 2 is solved: the mesh, the continuation, the projection, IPOPT's settings,
+    the stopping rule and the verification grid (paper Section 4.3; docs/MODEL.md 10)."""
+
+    element_size_m: float = number(0.001, S, "m", ge=1e-4, le=0.02, doc=(
+        "Side of the square Q4 elements of the link mesh (1 mm: 22 231 elements for "
+        "l1 = 0.28 m)."))
+    penalty: float = derived(3.0, doc="The SIMP penalty: the last entry of continuation.",
+                             instead="the penalty is the last entry of topology.continuation")
+    continuation: tuple = numbers((3.0,), S, ge=1.0, le=6.0, length=(1, 20), doc=(
+        "SIMP penalty steps; the last is the penalty of the design."))
+    rho_min: float = number(1e-6, S, gt=0.0, le=0.1, doc="Smallest element density (void).")
     robust_eta_offset: float = number(0.25, S, ge=0.05, le=0.45, doc=(
         "Eroded / blueprint / dilated thresholds 0.5 +- this offset."))
     constraint_design: str = choice("cut", ("eroded", "blueprint", "cut"), S, doc=(
         "The design the stiffness constraints hold for: cut (the blueprint less "
         "cut_tolerance_m), eroded or blueprint (docs/MODEL.md 19)."))
-    cut_tolerance_m: float = number(0.0002, P, "m", ge=0.0, le=0.002, doc=(
-        "A router's or laser's deviation per edge (ours: 0.2 mm)."))
     geometric_beta_min: float = number(16.0, S, **_BETA, doc=(
         "From this projection sharpness on, geometric rows hold the blueprint's member and "
         "hole sizes (Zhou et al. 2015)."))
@@ -962,9 +993,6 @@ class TopologySpec:
     feasible_start_beta: float = number(2.0, S, **_BETA, doc=(
         "Stages from this beta start feasible: an infeasible start is lifted."))
     initial_density: float = number(0.5, S, gt=0.0, le=1.0, doc="Start density of the design.")
-    k_values: tuple = numbers((2.0, 3.0, 4.0, 5.0), P, ge=0.0, le=K_MAX, length=(1, 20), doc=(
-        "Reliability factors k of E|u| + k sigma|u| <= u_max (paper eq. 10), one design "
-        "each; at most 1000 (a failure probability below 1e-6 by Chebyshev)."))
     verify_grid: tuple = numbers((41, 11), S, ge=GRID_MIN_POINTS, le=1000, length=(2, 2),
                                  integer_items=True, doc=(
         "Workspace grid (points along x and y) the designs are verified on."))
@@ -988,11 +1016,6 @@ class TopologySpec:
     stop_window: int = integer(10, S, ge=1, le=10_000, doc="Iterations of the stopping rule.")
     moments: str = choice("vector", ("vector", "norm"), S, doc=(
         "Moments of |u|: vector (eqs. 8-9, then the delta method) or norm (expand |u|)."))
-    proximal_2_mirrored: bool = flag(True, P, doc=(
-        "The second proximal link is the mirror image of the first."))
-    distal_wall_thickness_m: Optional[float] = number(None, P, "m", ge=1e-4, le=0.5,
-                                                      optional=True, doc=(
-        "Wall thickness of hollow distal legs; absent: solid legs."))
     linear_solver: str = choice("auto", ("auto", "cholmod", "superlu"), S, doc=(
         "Sparse factorisation: auto (CHOLMOD if cvxopt is installed), cholmod or superlu."))
     blas_threads: int = integer(1, S, ge=0, le=1024, doc=(
@@ -1006,9 +1029,12 @@ class ReliabilitySpec:
     constraint)."""
 
     target: str = choice("k", RELIABILITY_TARGETS, P, doc=(
-        "The reliability required: k, E|u| + k sigma|u| <= u_max (eq. 10, topology.k_values), "
+        "The reliability required: k, E|u| + k sigma|u| <= u_max (eq. 10, k_values), "
         "or probability, P(W > 1) <= p_fail with W the worst deflection over its limit, "
         "in-plane and (topology.vertical_constraint) vertical (p_fail_values)."))
+    k_values: tuple = numbers((2.0, 3.0, 4.0, 5.0), P, ge=0.0, le=K_MAX, length=(1, 20), doc=(
+        "Reliability factors k of E|u| + k sigma|u| <= u_max (paper eq. 10), one design "
+        "each; at most 1000 (a failure probability below 1e-6 by Chebyshev)."))
     p_fail_values: tuple = numbers((3.2e-3, 1.1e-3, 5.8e-4, 2e-4), P, gt=0.0, lt=0.5,
                                    length=(1, 20), doc=(
         "Failure probabilities P(W > 1) (a robot fails either requirement), one design each "
@@ -1116,9 +1142,11 @@ class Spec:
     length_problem: LengthProblemSpec = table(LengthProblemSpec, S, doc=(
         "The link-length problem (problem 1)."))
     material: MaterialSpec = table(MaterialSpec, P, required=True, doc="The links' wood.")
+    link: LinkSpec = table(LinkSpec, P, doc=(
+        "The proximal links as cut: outline, board thickness, smallest features (problem 2)."))
     topology: TopologySpec = table(TopologySpec, S, doc=(
         "The proximal links' topology problem (problem 2; paper Section 4.3)."))
-    reliability: ReliabilitySpec = table(ReliabilitySpec, S, doc=(
+    reliability: ReliabilitySpec = table(ReliabilitySpec, P, doc=(
         "The reliability the links are designed for (docs/MODEL.md section 15)."))
     joints: JointSpec = table(JointSpec, P, doc="Compliance of drives and bearings.")
     reference: Optional[ReferenceSpec] = table(ReferenceSpec, P, optional=True, doc=(
@@ -1278,8 +1306,8 @@ def _rule(cls, name):
 #: (``app/validate.py``) checks them with ``Table.number``, from the declarations above
 RULES = {
     "topology.element_size_m": _rule(TopologySpec, "element_size_m"),
-    "topology.k_values": {k: v for k, v in _rule(TopologySpec, "k_values").items()
-                          if k != "unit"},
+    "reliability.k_values": {k: v for k, v in _rule(ReliabilitySpec, "k_values").items()
+                             if k != "unit"},
     "reliability.p_fail": _rule(ReliabilitySpec, "p_fail_values"),
     "length_problem.verify_step_m": _rule(LengthProblemSpec, "verify_step_m"),
 }

@@ -140,14 +140,14 @@ def test_the_defaults_are_the_shipped_values(raw):
      ["topology.hessian", "'adaptive'", "'diagonal'", "'lbfgs'"]),
     (lambda d: d["topology"].__setitem__("blas_threads", -1),
      ["topology.blas_threads = -1", "[0, 1024]"]),
-    (lambda d: d["topology"].__setitem__("k_values", [2.0, math.nan]),
-     ["topology.k_values[1] = nan", "finite", "[0, 1000]"]),
-    (lambda d: d["topology"].__setitem__("link_width_m", 0.05),
-     ["topology.hole_diameter_m = 0.06", "smaller than topology.link_width_m"]),
-    (lambda d: d["topology"].__setitem__("thickness_m", [0.042, 0.042]),
-     ["topology.thickness_m", "each candidate once"]),
-    (lambda d: d["topology"].__setitem__("thickness_m", [0.042, 5.0]),
-     ["topology.thickness_m[1] = 5.0", "[0.001, 0.5] m"]),
+    (lambda d: d["reliability"].__setitem__("k_values", [2.0, math.nan]),
+     ["reliability.k_values[1] = nan", "finite", "[0, 1000]"]),
+    (lambda d: d["link"].__setitem__("width_m", 0.05),
+     ["link.hole_diameter_m = 0.06", "smaller than link.width_m"]),
+    (lambda d: d["link"].__setitem__("thickness_m", [0.042, 0.042]),
+     ["link.thickness_m", "each candidate once"]),
+    (lambda d: d["link"].__setitem__("thickness_m", [0.042, 5.0]),
+     ["link.thickness_m[1] = 5.0", "[0.001, 0.5] m"]),
     (lambda d: d["topology"].__setitem__("beta_continuation", [1, 4, 2]),
      ["topology.beta_continuation", "must not decrease"]),
     (lambda d: d["topology"].__setitem__("monotone_k", "yes"),
@@ -200,12 +200,22 @@ def test_a_key_that_moved_or_is_computed_says_so(raw):
     assert "min_member_m" in msg
     assert "topology.continuation" in _err(raw, lambda d: d["topology"].__setitem__(
         "penalty", 3.0))
-    assert "thickness_m = [..]" in _err(raw, lambda d: d["topology"].__setitem__(
+    assert "thickness_m = [..]" in _err(raw, lambda d: d["link"].__setitem__(
         "thickness_candidates_m", [0.04, 0.05]))
     assert "leg_edges" in _err(raw, lambda d: d["requirements"].__setitem__(
         "end_effector_noise_override_px", 0.02))
     # attributes of the Python object that are no TOML keys are unknown keys
     assert "unknown key(s) source" in _err(raw, lambda d: d.__setitem__("source", "x"))
+
+
+def test_a_spec_with_the_link_in_topology_is_told_where_it_moved(raw):
+    """The keys that moved out of [topology] (physical inputs apart from the solver's
+    settings): one line naming the old key and its new table and name."""
+    for old, new in (("link_width_m", "link.width_m"), ("thickness_m", "link.thickness_m"),
+                     ("k_values", "reliability.k_values"),
+                     ("distal_wall_thickness_m", "robot.distal_wall_thickness_m")):
+        msg = _err(raw, lambda d: d["topology"].__setitem__(old, 0.05))
+        assert msg == f"spec field topology.{old}: moved to [{new.split('.')[0]}] as {new}"
 
 
 def test_pixel_noise_a_number_or_per_feature(raw):
@@ -227,11 +237,11 @@ def test_pixel_noise_a_number_or_per_feature(raw):
 
 def test_thickness_one_or_candidates(raw):
     data = copy.deepcopy(raw)
-    data["topology"]["thickness_m"] = [0.042, 0.049, 0.056]
-    t = parse_spec(data).topology
+    data["link"]["thickness_m"] = [0.042, 0.049, 0.056]
+    t = parse_spec(data).link
     assert t.thickness_m == 0.042 and t.thickness_candidates_m == (0.042, 0.049, 0.056)
-    data["topology"]["thickness_m"] = [0.049]
-    t = parse_spec(data).topology
+    data["link"]["thickness_m"] = [0.049]
+    t = parse_spec(data).link
     assert t.thickness_m == 0.049 and t.thickness_candidates_m == ()
 
 
@@ -273,9 +283,9 @@ def test_other_tables_are_kept_as_given(raw):
 def test_spec_objects_are_frozen_dataclasses(raw):
     s = parse_spec(raw)
     with pytest.raises(dataclasses.FrozenInstanceError):
-        s.topology.thickness_m = 0.1
+        s.link.thickness_m = 0.1
     t = dataclasses.replace(s.topology, element_size_m=0.004)
-    assert t.element_size_m == 0.004 and t.k_values == s.topology.k_values
+    assert t.element_size_m == 0.004 and t.rho_min == s.topology.rho_min
     assert dataclasses.asdict(s)["material"]["E_mean_Pa"] == 12772e6
     assert s.camera.with_vertical_fov(47.0).field_of_view_deg[1] == pytest.approx(47.0)
     assert s.length_problem.lower[0] == 0.1 and s.length_problem.upper[-1] == math.pi
@@ -299,8 +309,13 @@ def test_every_field_is_declared_with_kind_unit_range_and_description():
             d = decl.default_value()
             assert d is None or decl.range.contains(d), name
     assert {d.kind for _, d in S.fields() if _.startswith(("robot.", "camera.width",
-                                                          "material.", "requirements."))} \
+                                                          "material.", "requirements.",
+                                                          "link.", "joints."))} \
         == {S.PHYSICAL}
+    # the solver's tables hold solver settings only (the length problem's start points are
+    # designs, declared as the reference design is)
+    assert {d.kind for name, d in S.fields() if name.startswith(("topology.", "length_problem."))
+            and not name.startswith("length_problem.starts[]")} == {S.SOLVER}
 
 
 def test_the_command_line_rules_come_from_the_declarations():
@@ -309,7 +324,7 @@ def test_the_command_line_rules_come_from_the_declarations():
     assert S.RULES["reliability.p_fail"] == {"low": 0.0, "low_open": True, "high": 0.5,
                                              "high_open": True}
     assert S.RULES["length_problem.verify_step_m"]["high"] == 0.05
-    assert S.RULES["topology.k_values"]["high"] == S.K_MAX
+    assert S.RULES["reliability.k_values"]["high"] == S.K_MAX
 
 
 def test_results_read_designs_by_the_same_ranges():

@@ -34,7 +34,7 @@ spec = replace(
     material=replace(spec.material, E_mean_Pa=11.0e9, E_std_Pa=0.13 * 11.0e9,
                      density_kg_m3=420.0),
     # the sweep: three reliability factors instead of four
-    topology=replace(spec.topology, k_values=(2.0, 3.0, 4.0)),
+    reliability=replace(spec.reliability, k_values=(2.0, 3.0, 4.0)),
 )
 
 summary = rn.run_cascade(spec, out, quick=True)   # what `run --quick` does, on this spec
@@ -43,7 +43,7 @@ print()
 print("| k | zz1R of the part [kg m^2] | link mass [kg] | utilisation in-plane / vertical "
       "| what sizes the part | min member / hole [mm] (requested) | Monte Carlo failures |")
 print("|---|---|---|---|---|---|---|")
-for k in spec.topology.k_values:
+for k in spec.reliability.k_values:
     topo = json.loads((out / f"topology_k{k:g}.json").read_text())
     mc = json.loads((out / f"montecarlo_k{k:g}.json").read_text())
     part = topo["part"]

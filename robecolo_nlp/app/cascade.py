@@ -72,7 +72,7 @@ def preflight(spec, out, quick, solver_path, topology_solver_path, samples, spec
     tcfg = load_solver_config(topology_solver_path or DEFAULT_TOPOLOGY_SOLVER)
     tcfg.check_problem("topology")
     tspec = with_element_size(spec, 0.004) if quick else spec
-    validate.check_distinct_k(tspec.topology.k_values)
+    validate.check_distinct_k(tspec.reliability.k_values)
     validate.check_loads(tspec)
     step = 0.004 if quick else spec.length_problem.verify_step_m
     validate.check_judge_size(spec.reference_design, step, "length_problem.verify_step_m")

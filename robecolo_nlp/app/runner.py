@@ -145,10 +145,10 @@ def solve_k_independently(runner, spec, lengths, k_values, solver_config, model=
     from ..topology.inputs import TopologyInputs
 
     inputs = TopologyInputs.of(spec)
-    if inputs.topology.thickness_candidates_m:
+    if inputs.link.thickness_candidates_m:
         from ..errors import SpecError
 
-        raise SpecError("topology.thickness_m: a list of candidates is solved as warm-started "
+        raise SpecError("link.thickness_m: a list of candidates is solved as warm-started "
                         "sweeps, one per thickness; run it without a runner")
     results = list(runner.map(topology_solve, [{"spec": inputs, "lengths": lengths, "k": k,
                                                 "solver": solver_config} for k in k_values]))

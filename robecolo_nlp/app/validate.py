@@ -3,7 +3,7 @@ before any work starts.
 
 Values that override a spec key are checked by that key's rule
 (``spec.RULES``, read by the same ``Table.number`` as the spec parser), so
-``--k`` obeys ``topology.k_values`` and ``--element-size`` obeys
+``--k`` obeys ``reliability.k_values`` and ``--element-size`` obeys
 ``topology.element_size_m``.  Every failure is a ``SpecError`` naming the
 option and what is allowed (exit code 2).
 
@@ -102,8 +102,8 @@ def k_label(k):
 
 
 def k_values(text, option="--k"):
-    """Reliability factors: the rule of topology.k_values, no two naming the same file."""
-    values = [_value(option, v, "topology.k_values") for v in _number_list(option, text, "2,3,4")]
+    """Reliability factors: the rule of reliability.k_values, no two naming the same file."""
+    values = [_value(option, v, "reliability.k_values") for v in _number_list(option, text, "2,3,4")]
     return check_distinct_k(values, option)
 
 
@@ -120,7 +120,7 @@ def p_fail_values(text, option="--p-fail"):
     return tuple(values)
 
 
-def check_distinct_k(values, option="topology.k_values"):
+def check_distinct_k(values, option="reliability.k_values"):
     """Each k at most MAX_K and naming its own files."""
     seen = {}
     for k in values:
@@ -213,7 +213,7 @@ def mesh_cells(l1, width, h):
 
 def check_mesh_size(spec, l1, what):
     t = spec.topology
-    n = mesh_cells(l1, t.link_width_m, t.element_size_m)
+    n = mesh_cells(l1, spec.link.width_m, t.element_size_m)
     if n > MAX_MESH_CELLS:
         finest = t.element_size_m * math.sqrt(n / MAX_MESH_CELLS)
         raise SpecError(f"{what}: a {t.element_size_m * 1e3:g} mm mesh of a {l1 * 1e3:.0f} mm "

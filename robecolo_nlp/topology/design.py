@@ -52,10 +52,10 @@ class LengthScale:
     min_hole_m: float
 
     @classmethod
-    def of(cls, t):
-        """The length scale of a ``[topology]`` table."""
-        return length_scale(t.min_member_m, t.min_hole_m, t.element_size_m,
-                            t.robust_eta_offset)
+    def of(cls, link, topology):
+        """The length scale of a ``[link]`` table's feature sizes on ``[topology]``'s mesh."""
+        return length_scale(link.min_member_m, link.min_hole_m, topology.element_size_m,
+                            topology.robust_eta_offset)
 
 
 #: (eta, b / R): the narrowest solid bar of the blueprint (threshold 1/2) whose
@@ -118,7 +118,7 @@ def length_scale(min_member, min_hole, h, eta_offset=0.25):
     """
     radius = max(min_member, min_hole) / blueprint_width_per_radius(0.5 + eta_offset)
     if radius < 2.0 * h:
-        raise SpecError(f"topology.min_member_m / min_hole_m = {min_member:g} / {min_hole:g} m "
+        raise SpecError(f"link.min_member_m / min_hole_m = {min_member:g} / {min_hole:g} m "
                         f"need a filter radius of {radius * 1e3:.2f} mm, below two elements "
                         f"({2e3 * h:.2f} mm): refine topology.element_size_m or ask for "
                         f"larger features")
@@ -126,7 +126,7 @@ def length_scale(min_member, min_hole, h, eta_offset=0.25):
         eta_e = threshold_for_width(min_member / radius)
         eta_d = 1.0 - threshold_for_width(min_hole / radius)
     except ValueError:
-        raise SpecError(f"topology.min_member_m / min_hole_m = {min_member:g} / {min_hole:g} m: "
+        raise SpecError(f"link.min_member_m / min_hole_m = {min_member:g} / {min_hole:g} m: "
                         f"the two sizes are too different for one filter radius (ratio at most "
                         f"{WIDTH_PER_RADIUS[-1][1] / WIDTH_PER_RADIUS[0][1]:.1f})") from None
     return LengthScale(radius, eta_e, 0.5, eta_d, min_member, min_hole)
@@ -230,7 +230,7 @@ def section_of(material, thickness):
                      material.ply_plane)
     if abs(stack.thickness - thickness) > 1e-9:
         raise SpecError(f"material.ply_angles_deg and ply_thickness_m make a "
-                        f"{stack.thickness * 1e3:g} mm laminate, but topology.thickness_m is "
+                        f"{stack.thickness * 1e3:g} mm laminate, but link.thickness_m is "
                         f"{thickness * 1e3:g} mm: make them agree")
     try:
         return stack.section(material.E_mean_Pa)
@@ -247,25 +247,26 @@ class LinkDesignModel:
     """Everything that maps design densities to the link's compliance and inertia.
 
     ``material``: the links' wood (a ``[material]`` table: moduli, Poisson's ratio,
-    density, isotropic board or laminate); ``topology``: the link domain, its mesh and the
-    design's settings (a ``[topology]`` table); ``l1``: the link's length (m)."""
+    density, isotropic board or laminate); ``link``: the link as cut (a ``[link]`` table:
+    outline, thickness, smallest features, the cutter's tolerance); ``topology``: the mesh
+    and the design's settings (a ``[topology]`` table); ``l1``: the link's length (m)."""
 
-    def __init__(self, material, topology, l1):
+    def __init__(self, material, link, topology, l1):
         t, m = topology, material
-        self.material, self.topology = material, topology
-        self.domain = LinkDomain(l1, t.link_width_m, t.hole_diameter_m, t.ring_width_m,
-                                 t.thickness_m)
-        self.length_scale = LengthScale.of(t)
+        self.material, self.link, self.topology = material, link, topology
+        self.domain = LinkDomain(l1, link.width_m, link.hole_diameter_m, link.ring_width_m,
+                                 link.thickness_m)
+        self.length_scale = LengthScale.of(link, t)
         #: the projection the stiffness constraints hold for (docs/MODEL.md section 12):
-        #: "cut" is the blueprint less ``topology.cut_tolerance_m`` at every edge
+        #: "cut" is the blueprint less ``link.cut_tolerance_m`` at every edge
         self.constraint_design = t.constraint_design
-        self.eta_cut = threshold_for_erosion(t.cut_tolerance_m, self.length_scale.radius_m)
+        self.eta_cut = threshold_for_erosion(link.cut_tolerance_m, self.length_scale.radius_m)
         t0 = time.perf_counter()
         self.poisson, self.linear_solver = m.poisson, t.linear_solver
         #: the plate's stiffness resultants at unit modulus scale (docs/MODEL.md section 17);
         #: the in-plane element takes its plane-stress matrix for a laminate (the isotropic
         #: board keeps the element of ``poisson``: the same matrix, not rounded anew)
-        self.section = section_of(m, t.thickness_m)
+        self.section = section_of(m, link.thickness_m)
         self.plane_stress = None if m.model == "isotropic" else self.section.plane_stress
         self.fe = link_model(self.domain, t.element_size_m, m.poisson, t.linear_solver,
                              self.plane_stress)
@@ -283,7 +284,7 @@ class LinkDesignModel:
                                      self.passive, self.active)
         self.build_s = time.perf_counter() - t0
         self.rho_min = t.rho_min
-        el_mass = m.density_kg_m3 * t.thickness_m * t.element_size_m ** 2
+        el_mass = m.density_kg_m3 * link.thickness_m * t.element_size_m ** 2
         r2 = np.sum(self.mesh.centres ** 2, axis=1)  # squared distance to A at (0, 0)
         self.element_mass = np.full(n, el_mass)
         self.element_inertia = el_mass * (r2 + t.element_size_m ** 2 / 6.0)

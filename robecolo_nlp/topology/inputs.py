@@ -1,13 +1,13 @@
 """What problem 2 reads from a spec, taken apart once, and the models built from it.
 
-``TopologyInputs.of(spec)`` keeps the six tables the topology problem reads (the robot,
-its requirements, the wood, ``[topology]``: the link domain, its mesh and the solver's
-settings, ``[reliability]`` and the joint springs) and drops the rest (the camera, the
+``TopologyInputs.of(spec)`` keeps the seven tables the topology problem reads (the robot,
+its requirements, the wood, the link as cut (``[link]``), the solver's settings
+(``[topology]``), ``[reliability]`` and the joint springs) and drops the rest (the camera, the
 length problem, the paper's reference).  It is the only module of problem 2 that knows
 the spec's layout: the layers below get what they need from it, not the spec:
 
 - ``link_model(l1)``: the link's FE, filter and inertia (``design.LinkDesignModel``) from
-  the material and ``[topology]``;
+  the material, ``[link]`` and the mesh and projection settings of ``[topology]``;
 - ``robot_data(lengths)`` and ``vertical_robot(lengths)``: the five-bar around the link
   (``robot.RobotData``, ``model.vertical.VerticalRobot``) from the robot, the requirements,
   the material's moments and the joint springs;
@@ -36,7 +36,8 @@ class TopologyInputs:
     robot: object          # spec.RobotSpec: the legs' diameter, the working mode
     requirements: object   # spec.Requirements: loads, in-plane and vertical limits
     material: object       # spec.MaterialSpec: moduli, their law, density, make-up
-    topology: object       # spec.TopologySpec: the link domain, the mesh, the solver
+    link: object           # spec.LinkSpec: outline, thickness, smallest features, tolerance
+    topology: object       # spec.TopologySpec: the mesh, the continuation, the solver
     reliability: object    # spec.ReliabilitySpec: k or a failure probability
     #: the joint and drive springs (``model.joints``); None: ideal joints
     joints: JointStiffness | None = None
@@ -47,20 +48,20 @@ class TopologyInputs:
         if isinstance(source, cls):
             return source
         table = getattr(source, "joints", None)
-        return cls(source.robot, source.requirements, source.material, source.topology,
-                   source.reliability,
+        return cls(source.robot, source.requirements, source.material, source.link,
+                   source.topology, source.reliability,
                    None if table is None else JointStiffness.enabled_in(table))
 
     # ---- the models -------------------------------------------------------------
 
     def link_model(self, l1):
         """The link design model of a proximal link of length ``l1`` (m)."""
-        return LinkDesignModel(self.material, self.topology, l1)
+        return LinkDesignModel(self.material, self.link, self.topology, l1)
 
     @property
     def distal(self):
         """The distal legs' cross-section."""
-        return DistalLink(self.robot.distal_diameter_m, self.topology.distal_wall_thickness_m)
+        return DistalLink(self.robot.distal_diameter_m, self.robot.distal_wall_thickness_m)
 
     def robot_data(self, lengths: Lengths, vertical=False, joints=SPEC_JOINTS):
         """The five-bar around the link: in-plane loads and limit, the Taylor moments of the
@@ -74,7 +75,7 @@ class TopologyInputs:
                          distal.mass(lengths.l2, m.density_kg_m3),
                          tuple((f[0], f[1]) for f in req.loads_N), req.u_max_m,
                          ReliabilityModel(m.E_mean_Pa, m.E_std_Pa, t.moments),
-                         self.robot.mode_signs, t.proximal_2_mirrored,
+                         self.robot.mode_signs, self.link.proximal_2_mirrored,
                          self.vertical_robot(lengths, joints=joints) if vertical else None,
                          joints)
 
@@ -85,7 +86,7 @@ class TopologyInputs:
         joints = self.joints if isinstance(joints, str) else joints
         m, req = self.material, self.requirements
         return VerticalRobot.of(lengths, self.distal, m.E_mean_Pa, m.E_std_Pa,
-                                self.robot.mode_signs, self.topology.proximal_2_mirrored,
+                                self.robot.mode_signs, self.link.proximal_2_mirrored,
                                 req.vertical_load_N if fz is None else fz, req.u_z_max_m,
                                 m.distal_shear_ratio, shear_factor, joints)
 
@@ -101,7 +102,7 @@ class TopologyInputs:
         """The targets of a sweep: the k values, or the failure probabilities from the
         loosest to the tightest (each warm-started from the previous design)."""
         if self.reliability.target == "k":
-            return [KTarget(k) for k in self.topology.k_values]
+            return [KTarget(k) for k in self.reliability.k_values]
         return [self.target(p, "probability")
                 for p in sorted(self.reliability.p_fail_values, reverse=True)]
 
@@ -111,16 +112,22 @@ def with_topology(source, **changes):
     return replace(source, topology=replace(source.topology, **changes))
 
 
+def with_link(source, **changes):
+    """A spec (or inputs) with some ``[link]`` values changed."""
+    return replace(source, link=replace(source.link, **changes))
+
+
 def with_element_size(source, h):
     """A spec (or inputs) at another mesh size; feature sizes the mesh cannot resolve are
     raised to ``design.MIN_FEATURE_ELEMENTS`` elements (quick runs and tests on coarse
     meshes)."""
-    t = source.topology
+    link = source.link
     floor = MIN_FEATURE_ELEMENTS * h
-    return with_topology(source, element_size_m=h, min_member_m=max(t.min_member_m, floor),
-                         min_hole_m=max(t.min_hole_m, floor))
+    return with_link(with_topology(source, element_size_m=h),
+                     min_member_m=max(link.min_member_m, floor),
+                     min_hole_m=max(link.min_hole_m, floor))
 
 
 def with_thickness(source, thickness):
     """A spec (or inputs) with one link thickness (no candidates left)."""
-    return with_topology(source, thickness_m=float(thickness), thickness_candidates_m=())
+    return with_link(source, thickness_m=float(thickness), thickness_candidates_m=())

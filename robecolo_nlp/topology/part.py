@@ -44,7 +44,7 @@ def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refi
     if robot.vertical is None:
         raise ValueError("analyse_part: the robot needs its vertical model "
                          "(TopologyInputs.robot_data(lengths, vertical=True))")
-    t, m = model.topology, model.material
+    t, m, link = model.topology, model.material, model.link
     lengths, sag_robot = robot.lengths, robot.vertical
     vertical_constraint = bool(t.vertical_constraint)
     if grid is None:
@@ -82,7 +82,7 @@ def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refi
     ud_a, ud_b = worst(comp_a, plate_a), worst(comp_b, plate_b)
     h = t.element_size_m
     image = model.mesh.to_image(solid, fill=0.0)
-    dmax = int(np.ceil(3 * max(t.min_member_m, t.min_hole_m) / h)) + 2
+    dmax = int(np.ceil(3 * max(link.min_member_m, link.min_hole_m) / h)) + 2
     member = min_member_width(image, dmax=dmax, border="void")
     # the outside of the link is what the router moves in: void, as the filter sees it
     # ("void"); with the normalised filter a void strip at the edge is measured as a slot
@@ -90,7 +90,7 @@ def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refi
                           border="void" if t.filter_boundary == "void" else "solid")
     vertical = vertical_sag(sag_robot, plate_b, grid, target)
     zz1 = model.inertia(solid)
-    fine_mass = m.density_kg_m3 * t.thickness_m * fine_h ** 2 * float(solid_fine.sum())
+    fine_mass = m.density_kg_m3 * link.thickness_m * fine_h ** 2 * float(solid_fine.sum())
     section = {
         "level": 0.5, "design": "blueprint",
         "link_compliance": compliance_record(comp_b / m.E_mean_Pa, m.E_mean_Pa),
@@ -104,7 +104,7 @@ def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refi
         # None: nothing thinner than 3x the request was found
         "min_member_m": None if member is None else member * h,
         "min_hole_m": None if hole is None else hole * h,
-        "requested_min_member_m": t.min_member_m, "requested_min_hole_m": t.min_hole_m,
+        "requested_min_member_m": link.min_member_m, "requested_min_hole_m": link.min_hole_m,
         "refined_element_size_m": fine_h, "refined_elements": int(fine_fe.mesh.n_elements),
         "solid_fraction": float(solid.mean()),
         "vertical": vertical,

@@ -481,7 +481,7 @@ def _profile(fe, profile, solver_time, wall, iterations, history, lifting, plate
 def build_result(inputs, lengths, model, robot, k, x, beta, comp_unit, critical, grid,
                  verification, solver, history, lam=None):
     """The TopologyResult of design ``x`` at projection sharpness ``beta``."""
-    t, m = inputs.topology, inputs.material
+    t, m, link = inputs.topology, inputs.material, inputs.link
     designs = model.designs(x, beta)
     blueprint = designs.blueprint
     ls = model.length_scale
@@ -496,8 +496,8 @@ def build_result(inputs, lengths, model, robot, k, x, beta, comp_unit, critical,
                   "E_floor_fraction": m.E_floor_fraction,
                   "distal_shear_ratio": m.distal_shear_ratio},
         distal_link={"diameter_m": inputs.robot.distal_diameter_m,
-                     "wall_thickness_m": t.distal_wall_thickness_m},
-        working_mode=inputs.robot.working_mode, proximal_2_mirrored=t.proximal_2_mirrored,
+                     "wall_thickness_m": inputs.robot.distal_wall_thickness_m},
+        working_mode=inputs.robot.working_mode, proximal_2_mirrored=link.proximal_2_mirrored,
         loads_N=[list(f) for f in inputs.requirements.loads_N], u_max_m=robot.u_max,
         moments=t.moments,
         critical=[{"x": float(grid.x[i]), "y": float(grid.y[i]), "load": f"f{li + 1}",
@@ -510,9 +510,9 @@ def build_result(inputs, lengths, model, robot, k, x, beta, comp_unit, critical,
               "rho_min": t.rho_min, "filter_radius_m": ls.radius_m,
               "beta_continuation": list(beta_stages(t)), "beta_final": beta,
               "beta_listed": list(t.beta_continuation)},
-        link_domain={"shape": "stadium", "width_m": t.link_width_m,
-                     "hole_diameter_m": t.hole_diameter_m, "ring_width_m": t.ring_width_m,
-                     "thickness_m": t.thickness_m},
+        link_domain={"shape": "stadium", "width_m": link.width_m,
+                     "hole_diameter_m": link.hole_diameter_m, "ring_width_m": link.ring_width_m,
+                     "thickness_m": link.thickness_m},
         discreteness=float(np.mean((blueprint > 0.1) & (blueprint < 0.9))),
         extra={"robust": {"eta_eroded": ls.eta_eroded, "eta_blueprint": ls.eta_blueprint,
                           "eta_dilated": ls.eta_dilated, "filter_radius_m": ls.radius_m,
@@ -522,7 +522,7 @@ def build_result(inputs, lengths, model, robot, k, x, beta, comp_unit, critical,
                           "objective_design": "dilated",
                           "constraint_design": verification["design"],
                           "eta_cut": model.eta_cut,
-                          "cut_tolerance_m": t.cut_tolerance_m},
+                          "cut_tolerance_m": link.cut_tolerance_m},
                "grayness_pct": grayness(blueprint)},
         rho=model.embed(x), rho_physical=blueprint,
         warm_start={"x": x, "beta": beta, "lam_x": None if lam is None else lam["lam_x0"],

@@ -39,10 +39,10 @@ def solve_k_values(spec, lengths, k_values, solver_config, log=info, model=None)
     """A sweep of targets (k values, or ``targets`` objects) on one link model
     (``solve_k_sweep``: each warm-started from the previous design; zz1R non-decreasing in
     the strictness of the target); over the thickness candidates when
-    ``topology.thickness_m`` is a list (``thickness``).  ``spec``: a ``Spec`` or its
+    ``link.thickness_m`` is a list (``thickness``).  ``spec``: a ``Spec`` or its
     ``TopologyInputs``.  Returns (the link model, results)."""
     inputs = TopologyInputs.of(spec)
-    if inputs.topology.thickness_candidates_m:
+    if inputs.link.thickness_candidates_m:
         from .thickness import solve_over_thickness
 
         return solve_over_thickness(inputs, lengths, k_values, solver_config,

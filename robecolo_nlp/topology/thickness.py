@@ -1,4 +1,4 @@
-"""The link's thickness as a design choice among candidates (``topology.thickness_m`` as a
+"""The link's thickness as a design choice among candidates (``link.thickness_m`` as a
 list, e.g. whole 7 mm plies).
 
 Each candidate is solved as its own topology problem (the same targets, solver and
@@ -46,7 +46,7 @@ def solve_over_thickness(inputs, lengths, k_values, solver_config, solve_values,
 
     The models differ only in thickness (the mesh is the same), so the first serves the
     files and plots."""
-    candidates = inputs.topology.thickness_candidates_m
+    candidates = inputs.link.thickness_candidates_m
     per_target, model = [[] for _ in k_values], None
     for th in candidates:
         log(f"  thickness {th * 1e3:g} mm:")

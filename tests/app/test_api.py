@@ -93,8 +93,8 @@ def test_thickness_candidates_table_and_figure_from_the_study_script(spec, tmp_p
 
     from robecolo_nlp.topology.targets import target_tag
 
-    s = replace(spec, topology=replace(spec.topology, thickness_m=0.04,
-                                       thickness_candidates_m=(0.04, 0.05)))
+    s = replace(spec, link=replace(spec.link, thickness_m=0.04,
+                                   thickness_candidates_m=(0.04, 0.05)))
     for res in rn.sweep(s, "paper", k_values=[2, 3], element_size=0.008, log=lambda *a: None):
         table = res.extra["thickness"]
         assert [r["thickness_m"] for r in table["candidates"]] == [0.04, 0.05]

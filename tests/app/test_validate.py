@@ -40,7 +40,7 @@ def test_k_values_follow_the_rule_of_topology_k_values():
     assert validate.k_values("2, 3,4") == (2.0, 3.0, 4.0)
     _refused(validate.k_values, "2,,3", words=("--k", "empty entry"))
     _refused(validate.k_values, "", words=("--k", "comma-separated"))
-    _refused(validate.k_values, "-1", words=("--k", "topology.k_values"))
+    _refused(validate.k_values, "-1", words=("--k", "reliability.k_values"))
     _refused(validate.k_values, str(2 * K_MAX), words=("--k",))
     # two values that print alike would write the same files
     _refused(validate.k_values, "3,3.0000001", words=("'_k3'", "give each k once"))
@@ -72,7 +72,7 @@ def test_the_mesh_estimate_bounds_the_grid_the_link_is_cut_from(spec, h):
 
     model = TopologyInputs.of(with_element_size(spec, h)).link_model(0.28)
     nx, ny = model.mesh.nx, model.mesh.ny
-    estimate = validate.mesh_cells(0.28, spec.topology.link_width_m, h)
+    estimate = validate.mesh_cells(0.28, spec.link.width_m, h)
     assert nx * ny <= estimate <= (nx + 3) * (ny + 3)
 
 

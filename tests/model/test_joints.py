@@ -261,7 +261,7 @@ def test_spec_without_or_with_disabled_joints_gives_ideal_joints(spec):
     on = SimpleNamespace(enabled=True, **values)
     assert JointStiffness.enabled_in(on) == JointStiffness(3e4, 6e4, 2e8, 7e4)
     tables = dict(robot=spec.robot, requirements=spec.requirements, material=spec.material,
-                  topology=spec.topology, reliability=spec.reliability)
+                  link=spec.link, topology=spec.topology, reliability=spec.reliability)
     assert TopologyInputs.of(SimpleNamespace(**tables)).joints is None   # no [joints] table
     assert TopologyInputs.of(SimpleNamespace(**tables, joints=on)).joints == \
         JointStiffness(3e4, 6e4, 2e8, 7e4)

@@ -517,7 +517,7 @@ def test_robot_from_the_shipped_spec_and_pickling(spec):
     import pickle
 
     robot = TopologyInputs.of(spec).vertical_robot(Lengths(L0, L1, L2, {}))
-    assert robot.mirrored == spec.topology.proximal_2_mirrored
+    assert robot.mirrored == spec.link.proximal_2_mirrored
     assert robot.working_mode == MODE and robot.u_max == spec.requirements.u_z_max_m
     assert robot.fz == spec.requirements.vertical_load_N
     assert robot.beam.link.diameter == spec.robot.distal_diameter_m

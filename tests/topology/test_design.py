@@ -86,9 +86,9 @@ def test_the_solid_links_mass_and_inertia_are_the_stadiums_less_its_holes(spec, 
 
     from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
 
-    t, m, l1 = spec.topology, spec.material, 0.28
+    t, m, l1 = spec.link, spec.material, 0.28
     model = TopologyInputs.of(with_element_size(spec, h)).link_model(l1)
-    w, R, r = t.link_width_m, t.link_width_m / 2, t.hole_diameter_m / 2
+    w, R, r = t.width_m, t.width_m / 2, t.hole_diameter_m / 2
     rho_t = m.density_kg_m3 * t.thickness_m
     half_disc = math.pi * R * R / 2
     area = l1 * w + math.pi * R * R - 2 * math.pi * r * r

@@ -238,7 +238,7 @@ def test_the_links_mirror_about_its_axis_gives_the_same_constraints(spec, rng):
     # an 80 mm wide link at 4 mm: 20 rows, so the grid is symmetric about the axis AB
     # (the default 81 mm makes 21 rows of 4 mm starting at the lower edge: not symmetric)
     s = with_element_size(spec, 0.004)
-    model = TopologyInputs.of(replace(s, topology=replace(s.topology, link_width_m=0.08))).link_model(0.125)
+    model = TopologyInputs.of(replace(s, link=replace(s.link, width_m=0.08))).link_model(0.125)
     mesh = model.mesh
     assert np.array_equal(mesh.element_mask, mesh.element_mask[::-1])
     assert np.array_equal(mesh.passive_solid, mesh.passive_solid[::-1])

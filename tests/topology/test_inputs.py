@@ -39,7 +39,7 @@ def test_the_robot_around_the_link_from_closed_forms(spec):
     inputs = TopologyInputs.of(spec)
     robot = inputs.robot_data(PAPER, vertical=True)
     d = spec.robot.distal_diameter_m
-    assert spec.topology.distal_wall_thickness_m is None     # the shipped legs are solid
+    assert spec.robot.distal_wall_thickness_m is None     # the shipped legs are solid
     area = math.pi * d * d / 4.0
     assert robot.b == pytest.approx(PAPER.l2 / area, rel=1e-14)
     assert robot.m2 == pytest.approx(spec.material.density_kg_m3 * PAPER.l2 * area, rel=1e-14)
@@ -70,7 +70,7 @@ def test_targets_follow_the_reliability_table(spec):
     inputs = TopologyInputs.of(spec)
     ks = [t.k for t in inputs.targets()]
     assert all(isinstance(t, KTarget) for t in inputs.targets())
-    assert ks == list(spec.topology.k_values)
+    assert ks == list(spec.reliability.k_values)
     prob = TopologyInputs.of(replace(spec, reliability=replace(
         spec.reliability, target="probability", p_fail_values=(2e-4, 3.2e-3, 1.1e-3))))
     targets = prob.targets()
@@ -85,12 +85,12 @@ def test_targets_follow_the_reliability_table(spec):
 
 def test_a_coarse_mesh_raises_the_feature_sizes_it_cannot_resolve(spec):
     fine = with_element_size(spec, 0.001)
-    assert fine.topology.min_member_m == spec.topology.min_member_m == 0.006
+    assert fine.link.min_member_m == spec.link.min_member_m == 0.006
     coarse = with_element_size(TopologyInputs.of(spec), 0.004)
     assert isinstance(coarse, TopologyInputs)
     assert coarse.topology.element_size_m == 0.004
-    assert coarse.topology.min_member_m == pytest.approx(MIN_FEATURE_ELEMENTS * 0.004)
-    assert coarse.topology.min_hole_m == pytest.approx(MIN_FEATURE_ELEMENTS * 0.004)
+    assert coarse.link.min_member_m == pytest.approx(MIN_FEATURE_ELEMENTS * 0.004)
+    assert coarse.link.min_hole_m == pytest.approx(MIN_FEATURE_ELEMENTS * 0.004)
 
 
 def test_the_link_model_reads_the_material_and_the_topology_table(spec):

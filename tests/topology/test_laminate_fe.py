@@ -67,13 +67,13 @@ def test_plate_strip_bends_with_the_laminates_reduced_D11():
 def test_the_spec_selects_the_laminate_and_checks_its_thickness(spec):
     lam = replace(spec.material, model="laminate")
     assert np.allclose(section_of(lam, 0.049).membrane, SECTION.membrane, rtol=1e-12)
-    with pytest.raises(SpecError, match="topology.thickness_m"):
+    with pytest.raises(SpecError, match="link.thickness_m"):
         section_of(lam, 0.05)                          # seven 7 mm plies are 49 mm
     s = with_element_size(replace(spec, material=lam,
-                                  topology=replace(spec.topology, thickness_m=0.049)), 0.004)
+                                  link=replace(spec.link, thickness_m=0.049)), 0.004)
     model = TopologyInputs.of(s).link_model(0.28)
     iso = TopologyInputs.of(with_element_size(replace(
-        spec, topology=replace(spec.topology, thickness_m=0.049)), 0.004)).link_model(0.28)
+        spec, link=replace(spec.link, thickness_m=0.049)), 0.004)).link_model(0.28)
     ones = np.ones(model.n)
     # the laminate is softer in the link's plane than the isotropic 12.77 GPa board: along
     # the link (E_x 6.4 GPa) about twice as compliant at the solid link's tip

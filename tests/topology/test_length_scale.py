@@ -15,10 +15,10 @@ from robecolo_nlp.topology.outline import part_elements
 def test_measured_features_of_a_small_cantilever_meet_the_request(spec):
     nlopt = pytest.importorskip("nlopt")
     # the robust formulation keeps the length scale by itself: constraints on the eroded design
-    t = replace(spec.topology, element_size_m=0.001, link_width_m=0.04, hole_diameter_m=0.016,
-                constraint_design="eroded",
-                ring_width_m=0.004, min_member_m=0.004, min_hole_m=0.004)
-    model = TopologyInputs.of(replace(spec, topology=t)).link_model(0.12)
+    t = replace(spec.topology, element_size_m=0.001, constraint_design="eroded")
+    link = replace(spec.link, width_m=0.04, hole_diameter_m=0.016, ring_width_m=0.004,
+                   min_member_m=0.004, min_hole_m=0.004)
+    model = TopologyInputs.of(replace(spec, topology=t, link=link)).link_model(0.12)
     assert model.length_scale.radius_m == pytest.approx(0.004 / 0.9425, rel=1e-3)
     n = model.n_design
     c_solid, _, _ = model.compliance(np.ones(n), 3.0, 1.0, sensitivities=False)
