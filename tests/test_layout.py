@@ -113,30 +113,41 @@ SPEC_ENTRY_POINTS = {("topology/solve.py", "solve_topology"),
                      ("topology/sweep.py", "solve_k_values")}
 
 
+#: problem 1's models and its NLP builder (its driver, ``lengths/solve.py``, and its report
+#: read the requirements and the labels of the spec)
+LENGTHS_LAYERS = ("lengths/constraints.py", "lengths/judge.py", "lengths/nlp.py",
+                  "lengths/pyomo_model.py", "lengths/rectangle.py")
+#: the functions that take a spec apart: problem 2's inputs, problem 1's model parameters
+SPEC_ADAPTERS = {("lengths/constraints.py", "from_spec")}
+
+
 def spec_readers(package=PACKAGE):
-    """(file, function, what) wherever a model or problem-2 module takes or reads a whole
-    spec: a parameter named ``spec``, or the name ``spec`` used beyond the one conversion
-    ``TopologyInputs.of(spec)`` of an entry point.  ``topology/inputs.py`` is the one
-    module that takes the spec apart."""
+    """(file, function, what) wherever a model, problem-2 module or problem 1's NLP builder
+    takes or reads a whole spec: a parameter named ``spec``, or the name ``spec`` used beyond
+    the one conversion ``TopologyInputs.of(spec)`` of an entry point.  ``topology/inputs.py``
+    and ``ModelParameters.from_spec`` are where the spec is taken apart."""
     found = []
-    for sub in ("model", "topology"):
-        for path in sorted((package / sub).rglob("*.py")):
-            rel = path.relative_to(package).as_posix()
-            if rel == "topology/inputs.py":
+    paths = [p for sub in ("model", "topology") for p in sorted((package / sub).rglob("*.py"))]
+    paths += [package / rel for rel in LENGTHS_LAYERS]
+    for path in paths:
+        rel = path.relative_to(package).as_posix()
+        if rel == "topology/inputs.py":
+            continue
+        for fn in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 continue
-            for fn in ast.walk(ast.parse(path.read_text())):
-                if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                    continue
-                args = [a.arg for a in fn.args.args + fn.args.kwonlyargs]
-                if "spec" not in args:
-                    continue
-                uses = [n for n in ast.walk(fn) if isinstance(n, ast.Name) and n.id == "spec"]
-                converted = [n for n in ast.walk(fn) if isinstance(n, ast.Call)
-                             and ast.unparse(n.func) == "TopologyInputs.of"
-                             and [ast.unparse(a) for a in n.args] == ["spec"]]
-                if (rel, fn.name) in SPEC_ENTRY_POINTS and len(uses) == 1 and converted:
-                    continue
-                found.append((rel, fn.name, f"takes spec, uses it {len(uses)} time(s)"))
+            args = [a.arg for a in fn.args.args + fn.args.kwonlyargs]
+            if "spec" not in args:
+                continue
+            uses = [n for n in ast.walk(fn) if isinstance(n, ast.Name) and n.id == "spec"]
+            converted = [n for n in ast.walk(fn) if isinstance(n, ast.Call)
+                         and ast.unparse(n.func) == "TopologyInputs.of"
+                         and [ast.unparse(a) for a in n.args] == ["spec"]]
+            if (rel, fn.name) in SPEC_ENTRY_POINTS and len(uses) == 1 and converted:
+                continue
+            if (rel, fn.name) in SPEC_ADAPTERS:
+                continue
+            found.append((rel, fn.name, f"takes spec, uses it {len(uses)} time(s)"))
     return found
 
 

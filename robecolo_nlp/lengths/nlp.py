@@ -89,23 +89,26 @@ def margin_function(params):
     return ca.Function("margins", [d, x, y], [ca.vertcat(*rows)]), names
 
 
-def nlp_parameters(spec, params):
-    """The judge's model with the NLP's smooth conservative bounds switched on."""
-    lp = spec.length_problem
+def nlp_parameters(length_problem, params):
+    """The judge's model with the NLP's smooth conservative bounds (``length_problem``: the
+    spec's ``[length_problem]`` table) switched on."""
+    lp = length_problem
     return replace(params, noise_model="box", aggregate_ks=lp.ks_aggregation,
                    smooth_abs=lp.smooth_abs_m_per_px, smooth_corner_px=lp.smooth_corner_px)
 
 
-def build(spec, params, offsets, footprint_kind=None, point_function=None):
-    """The NLP for the given sample offsets (relative to the rectangle centre).
+def build(length_problem, params, offsets, footprint_kind=None, point_function=None):
+    """The NLP for the given sample offsets (relative to the rectangle centre), on the
+    judge's model ``params`` (``constraints.ModelParameters``) with the bounds, footprint and
+    smoothing of ``length_problem`` (the spec's ``[length_problem]`` table).
 
     MX graph over a mapped SX point function: construction is ~30x faster
     than expanding everything to SX, for a similar cost per iteration.
     """
-    lp = spec.length_problem
+    lp = length_problem
     z = ca.MX.sym("z", 11)
     n = offsets.shape[0]
-    fun, _ = point_function or margin_function(nlp_parameters(spec, params))
+    fun, _ = point_function or margin_function(nlp_parameters(lp, params))
     out = fun.map(n)(ca.repmat(z[:9], 1, n), z[9] + ca.DM(offsets[:, 0]).T,
                      z[10] + ca.DM(offsets[:, 1]).T)  # (rows, n)
     g = ca.vec(out)

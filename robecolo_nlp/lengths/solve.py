@@ -129,12 +129,12 @@ def solve_from(spec, params, solver_config, start: LengthDesign, log=info,
     step = lp.verify_step_m
     # guard band: a (W + h) x (H + h) feasible block holds a W x H block of grid points
     width, height = req.workspace_width_m + step, req.workspace_height_m + step
-    margins_at_point = margin_function(nlp_parameters(spec, params))
+    margins_at_point = margin_function(nlp_parameters(lp, params))
     offsets = sample_offsets(width, height, sampling)
     z0 = np.r_[design_to_z(start), _start_center(params, start, spec)]
     history, total_iter, total_wall = [], 0, 0.0
     for round_ in range(max_ref + 1):
-        problem = build(spec, params, offsets, point_function=margins_at_point)
+        problem = build(lp, params, offsets, point_function=margins_at_point)
         rnd = solve_round(problem, driver, z0, lp.max_iter)
         out = rnd.outcome
         total_iter += out.iterations

@@ -14,7 +14,7 @@ def _grid():
 def test_numpy_and_casadi_margins_agree(spec, params):
     d = spec.reference_design
     X, Y = _grid()
-    for p in (params, nlp_parameters(spec, params)):
+    for p in (params, nlp_parameters(spec.length_problem, params)):
         fun, names = margin_function(p)
         z = design_to_z(d)
         pose = ChartPose(*z[3:9])
@@ -33,7 +33,7 @@ def test_nlp_bounds_are_conservative(spec, params):
     dv = (d.l0, d.l1, d.l2, d.camera)
     with np.errstate(all="ignore"):
         exact = cons.worst_margins(cons.evaluate(params, dv, X, Y))
-        nlp = cons.worst_margins(cons.evaluate(nlp_parameters(spec, params), dv, X, Y))
+        nlp = cons.worst_margins(cons.evaluate(nlp_parameters(spec.length_problem, params), dv, X, Y))
     for fam in ("C3", "C4"):
         ok = np.isfinite(exact[fam]) & np.isfinite(nlp[fam])
         assert np.all(nlp[fam][ok] <= exact[fam][ok] + 1e-12), fam
@@ -47,7 +47,7 @@ def test_ks_is_a_lower_bound_within_log_n_over_rho():
 
 
 def test_every_nlp_constraint_gradient_matches_finite_differences(spec, params):
-    fun, _ = margin_function(nlp_parameters(spec, params))
+    fun, _ = margin_function(nlp_parameters(spec.length_problem, params))
     d = ca.SX.sym("d", 9)
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     jac = ca.Function("j", [d, x, y], [ca.jacobian(fun(d, x, y), ca.vertcat(d, x, y))])

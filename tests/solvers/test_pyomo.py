@@ -38,7 +38,7 @@ def test_branches_and_min_max_match_casadi(branches, point):
 
 
 def _margins_via_nl(spec, params, z, offsets, sharing, tmp_path):
-    problem = build(spec, params, offsets)
+    problem = build(spec.length_problem, params, offsets)
     model = build_model(problem, z, share_threshold=6, branches="frozen", sharing=sharing)
     path = str(tmp_path / "lengths.nl")
     _, sid = model.write(path, io_options={"symbolic_solver_labels": False})
@@ -67,7 +67,7 @@ def test_pyomo_model_written_as_nl_evaluates_to_the_casadi_margins(spec, params,
 
 def test_shared_results_keep_the_model_linear_in_size(spec, params):
     z = np.r_[design_to_z(spec.reference_design), 0.0, 0.39]
-    problem = build(spec, params, sample_offsets(0.8, 0.2, (3, 2)))
+    problem = build(spec.length_problem, params, sample_offsets(0.8, 0.2, (3, 2)))
     model = build_model(problem, z)
     # one sample point is 3 462 CasADi instructions; without sharing the
     # Pyomo trees grew exponentially (min/max name their arguments twice)
@@ -95,7 +95,7 @@ def test_an_nl_file_casadi_cannot_read_is_a_solve_error(spec, params):
     from robecolo_nlp.solvers.config import SolverConfig
     from robecolo_nlp.solvers.drivers import make_driver
 
-    problem = build(spec, params, sample_offsets(0.8, 0.2, (2, 2)))
+    problem = build(spec.length_problem, params, sample_offsets(0.8, 0.2, (2, 2)))
     z = np.r_[design_to_z(spec.reference_design), 0.0, 0.39]
     cfg = SolverConfig("pyomo", "casadi", ("lengths",), {"model": {"branches": "if"}}, "test")
     with pytest.raises(SolveError, match="could not read the NL file") as exc:
