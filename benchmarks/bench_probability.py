@@ -57,7 +57,7 @@ def main():
     model = TopologyInputs.of(spec).link_model(PAPER.l1)
     print(f"mesh {model.n} elements ({h * 1e3:g} mm); constraints on the "
           f"{model.constraint_design} design; solver {cfg.source}; checker seed "
-          f"{CHECK_SEED}, optimiser seed {spec.reliability.seed}")
+          f"{CHECK_SEED}, optimiser seed {spec.topology.probability.seed}")
     rows, warm = [], None
     for p in sorted(levels, reverse=True):
         t0 = time.perf_counter()

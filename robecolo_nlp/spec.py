@@ -922,6 +922,24 @@ class LinkSpec:
         "The second proximal link is the mirror image of the first."))
 
 
+@spec_table()
+class ProbabilitySampleSpec:
+    """How a failure-probability target is solved: the optimiser's sample of robots and its
+    smoothed quantile (docs/MODEL.md section 15)."""
+
+    design_fraction: float = number(0.85, S, ge=0.1, le=1.0, doc=(
+        "The NLP designs for design_fraction * p_fail, so that its own sampling error leaves "
+        "the true probability below p_fail."))
+    samples_per_failure: int = integer(1000, S, ge=10, le=100_000, doc=(
+        "Optimiser's sample: samples_per_failure / (design_fraction * p_fail) robots."))
+    seed: int = integer(20261213, S, ge=0, le=2 ** 63 - 1, doc=(
+        "Seed of the optimiser's sample (the checker refuses it)."))
+    bandwidth_fraction: float = number(0.002, S, gt=0.0, le=0.1, doc=(
+        "Kernel bandwidth of the smoothed quantile of W, as a fraction of the limit."))
+    screen_factor: float = number(10.0, S, ge=2.0, le=1000.0, doc=(
+        "Robots carried through a stage: this many times the expected tail count."))
+
+
 def _topology_post(t):
     return _set(t, penalty=t.continuation[-1])
 
@@ -1020,9 +1038,14 @@ class TopologySpec:
         "Sparse factorisation: auto (CHOLMOD if cvxopt is installed), cholmod or superlu."))
     blas_threads: int = integer(1, S, ge=0, le=1024, doc=(
         "NumPy BLAS threads in the topology solve; 0: the library default."))
+    probability: ProbabilitySampleSpec = table(ProbabilitySampleSpec, S, doc=(
+        "The optimiser's sample for a failure-probability target (reliability.target = "
+        "\"probability\")."))
 
 
-@spec_table()
+@spec_table(moved={key: f"moved to [topology.probability] as topology.probability.{key}"
+                   for key in ("design_fraction", "samples_per_failure", "seed",
+                               "bandwidth_fraction", "screen_factor")})
 class ReliabilitySpec:
     """Which reliability the links are designed for: E|u| + k sigma|u| <= u_max (paper eq. 10)
     or P(a robot fails a requirement somewhere in the workspace) <= p_fail (a sample quantile
@@ -1039,17 +1062,6 @@ class ReliabilitySpec:
                                    length=(1, 20), doc=(
         "Failure probabilities P(W > 1) (a robot fails either requirement), one design each "
         "(paper Table 8's levels); strictly between 0 and 0.5."))
-    design_fraction: float = number(0.85, S, ge=0.1, le=1.0, doc=(
-        "The NLP designs for design_fraction * p_fail, so that its own sampling error leaves "
-        "the true probability below p_fail."))
-    samples_per_failure: int = integer(1000, S, ge=10, le=100_000, doc=(
-        "Optimiser's sample: samples_per_failure / (design_fraction * p_fail) robots."))
-    seed: int = integer(20261213, S, ge=0, le=2 ** 63 - 1, doc=(
-        "Seed of the optimiser's sample (the checker refuses it)."))
-    bandwidth_fraction: float = number(0.002, S, gt=0.0, le=0.1, doc=(
-        "Kernel bandwidth of the smoothed quantile of W, as a fraction of the limit."))
-    screen_factor: float = number(10.0, S, ge=2.0, le=1000.0, doc=(
-        "Robots carried through a stage: this many times the expected tail count."))
 
 
 @spec_table()

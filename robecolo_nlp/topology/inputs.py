@@ -12,7 +12,8 @@ the spec's layout: the layers below get what they need from it, not the spec:
   (``robot.RobotData``, ``model.vertical.VerticalRobot``) from the robot, the requirements,
   the material's moments and the joint springs;
 - ``target(value)`` and ``targets()``: the reliability targets (``targets``) from
-  ``[reliability]`` and the material's law.
+  ``[reliability]``, the optimiser's sample of ``[topology.probability]`` and the material's
+  law.
 """
 from __future__ import annotations
 
@@ -95,7 +96,7 @@ class TopologyInputs:
     def target(self, value, kind=None):
         """The target of one solve: ``kind`` "k" (value = k) or "probability" (value =
         p_fail); by default ``reliability.target``."""
-        return make_target(kind or self.reliability.target, value, self.reliability,
+        return make_target(kind or self.reliability.target, value, self.topology.probability,
                            self.material)
 
     def targets(self):

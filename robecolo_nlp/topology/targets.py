@@ -273,18 +273,20 @@ class ProbabilityTarget:
 
     kind = "probability"
 
-    def __init__(self, p_fail, reliability, law: ModuliLaw):
+    def __init__(self, p_fail, sample, law: ModuliLaw):
+        """``sample``: the optimiser's sample settings (``[topology.probability]``);
+        ``law``: the moduli's law."""
         self.p_fail = float(p_fail)
-        self.p_design = reliability.design_fraction * self.p_fail
-        self.n_samples = int(math.ceil(reliability.samples_per_failure / self.p_design))
+        self.p_design = sample.design_fraction * self.p_fail
+        self.n_samples = int(math.ceil(sample.samples_per_failure / self.p_design))
         self.n_tail = self.p_design * self.n_samples      # expected samples above the level
-        self.n_keep = min(self.n_samples, int(math.ceil(reliability.screen_factor * self.n_tail)))
+        self.n_keep = min(self.n_samples, int(math.ceil(sample.screen_factor * self.n_tail)))
         # the quantile is of W, the worst deflection over its limit: the bandwidth is a
         # fraction of the limit whichever requirement is worst
-        self.h = reliability.bandwidth_fraction
-        self.seed = reliability.seed
+        self.h = sample.bandwidth_fraction
+        self.seed = sample.seed
         self.law = law
-        self.reliability = reliability
+        self.sample = sample
         self._e = None
         self._active = None
         self._below = 0
@@ -301,7 +303,7 @@ class ProbabilityTarget:
 
     def to_dict(self):
         return {"target": "probability", "p_fail": self.p_fail,
-                "design_fraction": self.reliability.design_fraction, "p_design": self.p_design,
+                "design_fraction": self.sample.design_fraction, "p_design": self.p_design,
                 "samples": self.n_samples, "seed": self.seed, "moduli": self.law.to_dict(),
                 "bandwidth_rel": self.h, "screened_samples": self.n_keep,
                 "method": "kernel-smoothed (1 - p') sample quantile of W <= 1, W the worst "
@@ -481,15 +483,15 @@ class ProbabilityTarget:
         }
 
 
-def make_target(kind, value, reliability=None, material=None):
+def make_target(kind, value, sample=None, material=None):
     """The target of one solve: ``kind`` "k" (value = k) or "probability" (value = p_fail,
-    the sample drawn by ``reliability`` (a ``[reliability]`` table) from ``material``'s
-    law of the moduli)."""
+    the optimiser's sample as ``sample`` (a ``[topology.probability]`` table) says, drawn
+    from ``material``'s law of the moduli)."""
     if kind == "k":
         return KTarget(value)
-    if reliability is None or material is None:
-        raise ValueError("a probability target needs the reliability and material tables")
-    return ProbabilityTarget(value, reliability, ModuliLaw.from_material(material))
+    if sample is None or material is None:
+        raise ValueError("a probability target needs the sample settings and the material")
+    return ProbabilityTarget(value, sample, ModuliLaw.from_material(material))
 
 
 def target_of(obj):

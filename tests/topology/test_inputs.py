@@ -77,7 +77,7 @@ def test_targets_follow_the_reliability_table(spec):
     assert all(isinstance(t, ProbabilityTarget) for t in targets)
     # loosest first: each warm-starts the next, stricter one
     assert [t.p_fail for t in targets] == [3.2e-3, 1.1e-3, 2e-4]
-    assert targets[0].p_design == pytest.approx(spec.reliability.design_fraction * 3.2e-3)
+    assert targets[0].p_design == pytest.approx(spec.topology.probability.design_fraction * 3.2e-3)
     with pytest.raises(ValueError):
         from robecolo_nlp.topology.targets import make_target
         make_target("probability", 1e-3)

@@ -33,7 +33,9 @@ def setting(spec):
 
 
 def _probability(spec, p, **changes):
-    s = replace(spec, reliability=replace(spec.reliability, target="probability", **changes))
+    t = spec.topology
+    s = replace(spec, reliability=replace(spec.reliability, target="probability"),
+                topology=replace(t, probability=replace(t.probability, **changes)))
     return s, TopologyInputs.of(s).target(p)
 
 
@@ -155,9 +157,12 @@ def test_target_sizes_and_tags(spec):
     ({"target": "sigma"}, "reliability.target"),
     ({"p_fail_values": [0.7]}, "reliability.p_fail_values.0"),
     ({"p_fail_values": []}, "reliability.p_fail_values"),
-    ({"design_fraction": 2.0}, "reliability.design_fraction"),
-    ({"samples_per_failure": 1}, "reliability.samples_per_failure"),
+    ({"design_fraction": 0.9}, r"moved to \[topology\.probability\] as "
+                               r"topology\.probability\.design_fraction"),
     ({"unknown": 1}, "reliability: unknown key"),
+    ({"probability": {"design_fraction": 2.0}}, r"topology\.probability\.design_fraction"),
+    ({"probability": {"samples_per_failure": 1}},
+     r"topology\.probability\.samples_per_failure"),
 ])
 def test_reliability_spec_errors_name_the_field(spec, table, message):
     import tomllib
@@ -165,7 +170,10 @@ def test_reliability_spec_errors_name_the_field(spec, table, message):
     from robecolo_nlp.files import shipped_file
 
     data = tomllib.loads(shipped_file("problems", "robecolo.toml").read_text())
-    data["reliability"] = table
+    if "probability" in table:            # the sample's settings live in [topology]
+        data["topology"]["probability"] = table["probability"]
+    else:
+        data["reliability"] = table
     with pytest.raises(SpecError, match=message):
         parse_spec(data)
 
