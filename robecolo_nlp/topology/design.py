@@ -14,7 +14,7 @@ sensitivities; the inertia about A of the dilated design is the objective.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -6,11 +6,9 @@ import pytest
 
 from robecolo_nlp.solvers.config import load_solver_config
 from robecolo_nlp.topology.design import beta_stages
-from robecolo_nlp.topology.result import TopologyResult
 from robecolo_nlp.topology.inputs import TopologyInputs
 from robecolo_nlp.topology.robot import WorkspaceGrid
 from robecolo_nlp.topology.solve import solve_topology
-from ..finite_differences import unit
 
 # produced by this code at 4 mm (the in-plane and the vertical requirement on the cut design,
 # the blueprint less 0.2 mm; 9.4 mm features held by the geometric rows from beta 16; the
