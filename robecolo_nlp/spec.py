@@ -976,7 +976,7 @@ class TopologySpec:
         "Eroded / blueprint / dilated thresholds 0.5 +- this offset."))
     constraint_design: str = choice("cut", ("eroded", "blueprint", "cut"), S, doc=(
         "The design the stiffness constraints hold for: cut (the blueprint less "
-        "cut_tolerance_m), eroded or blueprint (docs/MODEL.md 19)."))
+        "link.cut_tolerance_m), eroded or blueprint (docs/MODEL.md 19)."))
     geometric_beta_min: float = number(16.0, S, **_BETA, doc=(
         "From this projection sharpness on, geometric rows hold the blueprint's member and "
         "hole sizes (Zhou et al. 2015)."))

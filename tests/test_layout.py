@@ -152,7 +152,8 @@ def spec_readers(package=PACKAGE):
 
 
 def test_each_layer_of_problem_2_gets_its_tables_not_the_spec():
-    """The link model gets the material and [topology], the robot models the robot, its
-    requirements and the material's moments, the targets [reliability]: the spec is taken
-    apart once, by ``topology.inputs.TopologyInputs``."""
+    """The link model gets the material, [link] and [topology], the robot models the robot,
+    its requirements and the material's moments, the targets the material and
+    [topology.probability]: the spec is taken apart once, by
+    ``topology.inputs.TopologyInputs``."""
     assert spec_readers() == []

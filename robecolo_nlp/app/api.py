@@ -73,11 +73,11 @@ def _lengths(spec, lengths):
     return topology_lengths(spec, str(lengths))
 
 
-def _target(spec, k, p_fail):
+def _target(inputs, k, p_fail):
     if p_fail is not None:
         if k is not None:
             raise SpecError("solve_topology: give k or p_fail, not both")
-        return TopologyInputs.of(spec).target(p_fail, "probability")
+        return inputs.target(p_fail, "probability")
     return KTarget(3.0 if k is None else k)
 
 

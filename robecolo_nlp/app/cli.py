@@ -211,8 +211,9 @@ def cmd_solve_topology(args):
     if h is not None:
         spec = with_element_size(spec, h)
     validate.check_loads(spec)
+    problem = TopologyInputs.of(spec)      # what the topology solve reads of the spec
     targets = [KTarget(k) for k in k_values] if k_values is not None else \
-        [TopologyInputs.of(spec).target(p, "probability") for p in p_values]
+        [problem.target(p, "probability") for p in p_values]
     k_values = targets
     cfg = load_solver_config(args.solver)
     cfg.check_problem("topology")
@@ -230,12 +231,12 @@ def cmd_solve_topology(args):
 
     runner = runner_from_options(args.runner, args.scheduler)
     if runner is None:
-        model, results = solve_k_values(spec, lengths, k_values, cfg)
+        model, results = solve_k_values(problem, lengths, k_values, cfg)
     else:
         # the monotone pass, the files and plots
-        model = TopologyInputs.of(spec).link_model(lengths.l1)
+        model = problem.link_model(lengths.l1)
         try:
-            results = solve_k_independently(runner, spec, lengths, k_values, cfg, model=model,
+            results = solve_k_independently(runner, problem, lengths, k_values, cfg, model=model,
                                             log=info)
         finally:
             runner.close()

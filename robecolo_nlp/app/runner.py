@@ -128,12 +128,13 @@ def topology_case(case):
 
 
 def topology_solve(case):
-    """One independent (cold) topology solve for any runner: ``case`` = dict(spec, lengths,
-    k, solver) with a ``TopologyInputs`` (or a Spec), Lengths and SolverConfig.  Returns the TopologyResult, part
-    included, with its final design (``warm_start``: the monotone pass restarts from it)."""
+    """One independent (cold) topology solve for any runner: ``case`` = dict(inputs, lengths,
+    k, solver) with a ``TopologyInputs`` (or a Spec), Lengths and SolverConfig.  Returns the
+    TopologyResult, part included, with its final design (``warm_start``: the monotone pass
+    restarts from it)."""
     from ..topology.solve import solve_topology
 
-    return solve_topology(case["spec"], case["lengths"], case["k"], case["solver"],
+    return solve_topology(case["inputs"], case["lengths"], case["k"], case["solver"],
                           log=lambda *a: None)
 
 
@@ -150,7 +151,7 @@ def solve_k_independently(runner, spec, lengths, k_values, solver_config, model=
 
         raise SpecError("link.thickness_m: a list of candidates is solved as warm-started "
                         "sweeps, one per thickness; run it without a runner")
-    results = list(runner.map(topology_solve, [{"spec": inputs, "lengths": lengths, "k": k,
+    results = list(runner.map(topology_solve, [{"inputs": inputs, "lengths": lengths, "k": k,
                                                 "solver": solver_config} for k in k_values]))
     name = getattr(runner, "name", type(runner).__name__)
     for res in results:

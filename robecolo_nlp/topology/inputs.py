@@ -27,7 +27,7 @@ from .robot import Lengths, RobotData
 from .targets import KTarget, make_target
 
 #: ``joints`` left to the inputs' own springs
-SPEC_JOINTS = "spec"
+SPEC_JOINTS = object()
 
 
 @dataclass(frozen=True)
@@ -67,9 +67,9 @@ class TopologyInputs:
     def robot_data(self, lengths: Lengths, vertical=False, joints=SPEC_JOINTS):
         """The five-bar around the link: in-plane loads and limit, the Taylor moments of the
         material's moduli, and with ``vertical`` the vertical requirement's robot.
-        ``joints``: the inputs' springs ("spec"), None (ideal joints) or a
+        ``joints``: the inputs' springs (``SPEC_JOINTS``), None (ideal joints) or a
         ``JointStiffness``."""
-        joints = self.joints if isinstance(joints, str) else joints
+        joints = self.joints if joints is SPEC_JOINTS else joints
         m, t, req = self.material, self.topology, self.requirements
         distal = self.distal
         return RobotData(lengths, distal, lengths.l2 / distal.area,
@@ -84,7 +84,7 @@ class TopologyInputs:
                        shear_factor=None):
         """The five-bar out of its plane under ``fz`` (N; None: the vertical requirement's
         load) against the vertical limit ``requirements.u_z_max_m``."""
-        joints = self.joints if isinstance(joints, str) else joints
+        joints = self.joints if joints is SPEC_JOINTS else joints
         m, req = self.material, self.requirements
         return VerticalRobot.of(lengths, self.distal, m.E_mean_Pa, m.E_std_Pa,
                                 self.robot.mode_signs, self.link.proximal_2_mirrored,
@@ -108,14 +108,10 @@ class TopologyInputs:
                 for p in sorted(self.reliability.p_fail_values, reverse=True)]
 
 
-def with_topology(source, **changes):
-    """A spec (or inputs) with some ``[topology]`` values changed."""
-    return replace(source, topology=replace(source.topology, **changes))
-
-
-def with_link(source, **changes):
-    """A spec (or inputs) with some ``[link]`` values changed."""
-    return replace(source, link=replace(source.link, **changes))
+def _with(source, table, **changes):
+    """``source`` with some fields of one table changed: fields that no table check derives
+    from another (``dataclasses.replace`` does not run the spec's checks)."""
+    return replace(source, **{table: replace(getattr(source, table), **changes)})
 
 
 def with_element_size(source, h):
@@ -124,11 +120,11 @@ def with_element_size(source, h):
     meshes)."""
     link = source.link
     floor = MIN_FEATURE_ELEMENTS * h
-    return with_link(with_topology(source, element_size_m=h),
-                     min_member_m=max(link.min_member_m, floor),
-                     min_hole_m=max(link.min_hole_m, floor))
+    return _with(_with(source, "topology", element_size_m=h), "link",
+                 min_member_m=max(link.min_member_m, floor),
+                 min_hole_m=max(link.min_hole_m, floor))
 
 
 def with_thickness(source, thickness):
     """A spec (or inputs) with one link thickness (no candidates left)."""
-    return with_link(source, thickness_m=float(thickness), thickness_candidates_m=())
+    return _with(source, "link", thickness_m=float(thickness), thickness_candidates_m=())

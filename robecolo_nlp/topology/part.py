@@ -30,14 +30,15 @@ from .robot import WorkspaceGrid
 BINDING_UTILISATION = 0.9
 
 
-def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refine=2):
+def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refine=2,
+                 vertical_constraint=None):
     """The part of a blueprint, re-analysed (a) on the same mesh and (b) from its outline on a
     mesh ``refine`` times finer, for the reliability ``target`` (a k, or a ``targets``
     target), on the workspace ``grid`` (None: ``topology.verify_grid`` of the link model).
     ``robot``: the five-bar around the link with its vertical robot
-    (``RobotData.vertical``: the sag is always reported; it is a requirement of the part
-    with ``topology.vertical_constraint``).  Returns (``part`` section dict, 0/1 field,
-    outline)."""
+    (``RobotData.vertical``: the sag is always reported); it is a requirement of the part
+    with ``vertical_constraint`` (None: the link model's ``topology.vertical_constraint``;
+    a solve passes its own).  Returns (``part`` section dict, 0/1 field, outline)."""
     from .targets import KTarget
 
     target = target if hasattr(target, "kind") else KTarget(target)
@@ -46,7 +47,8 @@ def analyse_part(model, robot, blueprint, target, critical=None, grid=None, refi
                          "(TopologyInputs.robot_data(lengths, vertical=True))")
     t, m, link = model.topology, model.material, model.link
     lengths, sag_robot = robot.lengths, robot.vertical
-    vertical_constraint = bool(t.vertical_constraint)
+    vertical_constraint = bool(t.vertical_constraint if vertical_constraint is None
+                               else vertical_constraint)
     if grid is None:
         grid = WorkspaceGrid.build(lengths, t.verify_grid, robot.working_mode, robot.mirrored)
     # a probability target counts a robot as failed if either requirement fails: its

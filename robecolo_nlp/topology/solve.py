@@ -2,7 +2,7 @@
 verification, result.
 
 Flow: the spec's tables problem 2 reads (``inputs.TopologyInputs``) + lengths ->
-``LinkDesignModel`` (FE, filter, inertia: the material and ``[topology]``) and
+``LinkDesignModel`` (FE, filter, inertia: the material, ``[link]`` and ``[topology]``) and
 ``RobotData`` (loads, moments: the robot, its requirements, the material's moments and the
 joints) -> workspace grid -> the target (``targets``: k
 or a failure probability) -> ``TopologyNLP`` at the current q* -> the solver
@@ -380,9 +380,9 @@ class TopologySolve:
         # guaranteed
         part_robot = robot if robot.vertical is not None else \
             inputs.robot_data(lengths, vertical=True)
-        section, result.part, result.outline_mm = analyse_part(model, part_robot,
-                                                               result.rho_physical, target,
-                                                               critical, grid)
+        section, result.part, result.outline_mm = analyse_part(
+            model, part_robot, result.rho_physical, target, critical, grid,
+            vertical_constraint=self.vertical)
         result.extra["part"] = section
         verification["part_satisfied"] = section["satisfied"]
         solver["success"] = bool(solver["success"] and section["satisfied"])

@@ -220,6 +220,13 @@ def sampled_ratios(robot, grid, configs, c, e, gradient=False):
     return ratio
 
 
+def _clamped(n, level_count, below):
+    """Whether the smoothed quantile of n carried samples sits at a clamp: every carried
+    sample above the level, or none."""
+    target = level_count - below
+    return not target > 0 or target >= n
+
+
 def smoothed_quantile(w, level_count, h, below=0):
     """q with below + sum_s Phi((q - w_s) / h) = level_count (a kernel-smoothed quantile;
     ``below`` samples are known to lie below q)."""
@@ -230,18 +237,20 @@ def smoothed_quantile(w, level_count, h, below=0):
         return float(ndtr((q - w) / h).sum()) - target
 
     lo, hi = float(w.min()) - 10 * h, float(w.max()) + 10 * h
-    if not target > 0:          # every active sample is above the level
-        return lo
-    if target >= w.size:
-        return hi
+    if _clamped(w.size, level_count, below):   # the level is beyond every carried sample
+        return lo if not target > 0 else hi
     return brentq(excess, lo, hi, xtol=1e-9 * h, rtol=1e-14)
 
 
-def quantile_weights(w, q, h):
-    """dq/dw_s of ``smoothed_quantile`` (implicit differentiation: phi_s / sum phi, phi_s =
-    exp(-((q - w_s) / h)^2 / 2)), as (the robots within GRADIENT_BAND bandwidths of q,
-    their weights): the others' phi is below exp(-GRADIENT_BAND^2 / 2) of the largest."""
+def quantile_weights(w, q, h, level_count, below=0):
+    """dq/dw_s of ``smoothed_quantile(w, level_count, h, below)`` = q (implicit
+    differentiation: phi_s / sum phi, phi_s = exp(-((q - w_s) / h)^2 / 2)); none at a
+    clamp, where q is a bound beyond the carried samples rather than a quantile),
+    as (the robots within GRADIENT_BAND bandwidths of q, their weights): the others' phi is
+    below exp(-GRADIENT_BAND^2 / 2) of the largest."""
     w = np.asarray(w, float)
+    if _clamped(w.size, level_count, below):
+        return np.zeros(0, int), np.zeros(0)
     phi = np.exp(-0.5 * ((q - w) / h) ** 2)
     near = np.flatnonzero(np.abs(w - q) <= GRADIENT_BAND * h)
     return near, phi[near] / phi.sum()
@@ -373,7 +382,7 @@ class ProbabilityTarget:
             w = norm[np.arange(norm.shape[0]), arg]
             q = smoothed_quantile(w, self.level_count, self.h, self._below)
             # dq/dc = sum_s (dq/dw_s) dw_s/dc over the robots that carry weight
-            near, weight = quantile_weights(w, q, self.h)
+            near, weight = quantile_weights(w, q, self.h, self.level_count, self._below)
             dq = np.zeros(np.asarray(c).size)
             for config in np.unique(arg[near]):   # each robot at its own worst configuration
                 at = arg[near] == config

@@ -63,6 +63,15 @@ COMMAND_OPTIONS = {"check-lengths": "--fov-sweep", "solve-lengths": "--out",
                    "run": "--topology-lengths", "compare-prototype": "--element-size"}
 
 
+def test_the_help_test_lists_every_command_of_the_parser():
+    import argparse
+
+    from robecolo_nlp.app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == set(COMMAND_OPTIONS)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("cmd", sorted(COMMAND_OPTIONS))
 def test_help_for_every_command(cmd):

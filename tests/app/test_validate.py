@@ -36,7 +36,7 @@ def test_bounds_of_a_whole_number_are_in_the_message():
     assert validate.samples_or_auto(" Auto ") is None
 
 
-def test_k_values_follow_the_rule_of_topology_k_values():
+def test_k_values_follow_the_rule_of_reliability_k_values():
     assert validate.k_values("2, 3,4") == (2.0, 3.0, 4.0)
     _refused(validate.k_values, "2,,3", words=("--k", "empty entry"))
     _refused(validate.k_values, "", words=("--k", "comma-separated"))

@@ -80,8 +80,10 @@ def test_design_cell_size_follows_the_filter_radius(spec):
 @pytest.mark.parametrize("h", [0.004, 0.002])
 def test_the_solid_links_mass_and_inertia_are_the_stadiums_less_its_holes(spec, h):
     """Closed forms about A for the stadium (a w x l1 rectangle and two half-discs of radius
-    w / 2) less the two holes; the element staircase may be off by up to half the outline's
-    length times h in area, the tolerance here."""
+    w / 2) less the two holes.  The element staircase misplaces at most a strip h / 2 wide
+    along the outline: in area half the outline's length times h; in polar moment each piece
+    of the outline's length times h / 2 times its largest r^2 (12-25 % here: the inertia is
+    checked loosely; measured errors are 0.6-1.2 % for both)."""
     import math
 
     from robecolo_nlp.topology.inputs import TopologyInputs, with_element_size
@@ -97,7 +99,11 @@ def test_the_solid_links_mass_and_inertia_are_the_stadiums_less_its_holes(spec, 
              + math.pi * R ** 4 / 4 + half_disc * (l1 ** 2 + 8 * l1 * R / (3 * math.pi))
              - 2 * math.pi * r ** 4 / 2 - math.pi * r * r * l1 ** 2)   # the holes
     outline = 2 * l1 + 2 * math.pi * R + 2 * 2 * math.pi * r
-    tolerance = 0.5 * outline * h / area
+    # (length, largest r^2 about A): the arc at A, the straight edges, the arc at B, the holes
+    pieces = [(math.pi * R, R * R), (2 * l1, l1 * l1 + R * R), (math.pi * R, (l1 + R) ** 2),
+              (2 * math.pi * r, r * r), (2 * math.pi * r, (l1 + r) ** 2)]
     solid = np.ones(model.n)
-    assert float(model.element_mass @ solid) == pytest.approx(rho_t * area, rel=tolerance)
-    assert model.inertia(solid) == pytest.approx(rho_t * polar, rel=tolerance)
+    assert float(model.element_mass @ solid) == pytest.approx(
+        rho_t * area, rel=0.5 * outline * h / area)
+    assert model.inertia(solid) == pytest.approx(
+        rho_t * polar, rel=0.5 * h * sum(length * r2 for length, r2 in pieces) / polar)

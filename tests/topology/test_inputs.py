@@ -93,7 +93,7 @@ def test_a_coarse_mesh_raises_the_feature_sizes_it_cannot_resolve(spec):
     assert coarse.link.min_hole_m == pytest.approx(MIN_FEATURE_ELEMENTS * 0.004)
 
 
-def test_the_link_model_reads_the_material_and_the_topology_table(spec):
+def test_the_link_model_reads_the_material_and_the_link_table(spec):
     """Element mass rho t h^2; the board thickness scales the in-plane stiffness linearly
     (an isotropic plate: the compliance of a 2x thicker link is half)."""
     s = with_element_size(spec, 0.004)

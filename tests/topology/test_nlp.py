@@ -14,8 +14,9 @@ from ..finite_differences import best_relative_error, unit
 def mma_curvature_by_differences(slope, s):
     """d2/dx2 at x0 of MMA's approximation p / (U - x) + q / (x - L) of a function of slope
     ``slope`` (Svanberg 1987: p = s^2 max(slope, 0), q = s^2 max(-slope, 0), U - x0 = x0 - L
-    = s), by central differences with the step 1e-4 s: truncation ~1e-8 and round-off
-    ~1e-8 relative, hence the tests' 1e-6."""
+    = s), by central differences with the step 1e-4 s: truncation (eps / s)^2 = 1e-8 and
+    round-off 1e-16 / 1e-8 = 1e-8 relative, hence the tests' 1e-7.  Svanberg's p and q, not
+    the closed form 2 |slope| / s that the code evaluates."""
     slope, s = np.asarray(slope, float), np.broadcast_to(np.asarray(s, float), np.shape(slope))
     p, q = s * s * np.maximum(slope, 0.0), s * s * np.maximum(-slope, 0.0)
 
@@ -120,7 +121,7 @@ def test_nlp_gradients_through_filter_projection_simp_fe_and_moments(coarse, rng
     s = nlp.asymptote
     expect = mma_curvature_by_differences(2.0 * df, s) + sum(
         li * mma_curvature_by_differences(row, s) for li, row in zip(lam, dg))
-    np.testing.assert_allclose(hd, expect, rtol=1e-6, atol=1e-6 * hd.max())
+    np.testing.assert_allclose(hd, expect, rtol=1e-7, atol=1e-7 * hd.max())
     assert np.all(hd > 0)
 
 
@@ -182,7 +183,7 @@ def test_lifted_problem_is_the_direct_one(coarse, rng, PAPER):
     expect = mma_curvature_by_differences(2.0 * df, nlp.asymptote) + sum(
         abs(nk) * mma_curvature_by_differences(row, nlp.asymptote)
         for nk, row in zip(nu, J[:3, :n]))
-    np.testing.assert_allclose(hv[:n], expect, rtol=1e-6, atol=1e-6 * expect.max())
+    np.testing.assert_allclose(hv[:n], expect, rtol=1e-7, atol=1e-7 * expect.max())
     assert hv.size == problem.casadi_options["hess_lag"].sparsity_out(0).nnz() == n + 6
 
 
@@ -202,4 +203,4 @@ def test_adaptive_asymptotes_follow_mma_rule():
     nlp._df = np.array([1.0, -2.0, 0.0])
     h = nlp.mma_curvature(1.0, np.zeros(0), None)
     np.testing.assert_allclose(h, mma_curvature_by_differences(nlp._df, nlp._asymptotes),
-                               rtol=1e-6, atol=1e-9)
+                               rtol=1e-7, atol=1e-9)

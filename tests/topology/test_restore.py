@@ -11,7 +11,8 @@ derivatives, regula falsi, doubling and bisection without them).
 import numpy as np
 import pytest
 
-from robecolo_nlp.topology.restore import RESOLUTION, feasible_start
+from robecolo_nlp.topology.restore import (BISECTIONS, NEWTON_STEPS, RESOLUTION, T0,
+                                            feasible_start)
 
 
 class InversePowerRows:
@@ -77,10 +78,21 @@ def test_the_lift_is_feasible_and_within_the_resolution_of_the_smallest(seed, de
     np.testing.assert_allclose(y, x + t * (1.0 - x), rtol=0, atol=1e-15)
     # t* <= t: nothing smaller is feasible; t - t* <= RESOLUTION t: the search's resolution
     assert t_star - 1e-12 <= t <= t_star / (1.0 - RESOLUTION) + 1e-12
-    # Newton's steps on log(1 + g) land within the resolution in 3 FE solves after the
-    # start's (measured: 4 in all), doubling and bisection in at most log2(1 / T0) +
-    # BISECTIONS + 2 = 11
-    assert rows.evaluations <= (5 if derivatives else 11)
+    # at most: the start, NEWTON_STEPS steps and BISECTIONS regula falsi evaluations with
+    # derivatives; the start, log2(1 / T0) + 1 doublings and BISECTIONS bisections without
+    assert rows.evaluations <= (1 + NEWTON_STEPS + BISECTIONS if derivatives else
+                                1 + int(np.log2(1 / T0)) + 1 + BISECTIONS)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_derivatives_save_fe_solves(seed):
+    """Newton's steps on log(1 + g) need fewer FE solves than doubling and bisection on the
+    same rows (measured: 4 against 10-11), for a lift as close to the smallest."""
+    x, a, w = _case(seed)
+    newton, blind = InversePowerRows(a, w), InversePowerRows(a, w, derivatives=False)
+    feasible_start(newton, x, g_scale=1.0)
+    feasible_start(blind, x, g_scale=1.0)
+    assert newton.evaluations < blind.evaluations
 
 
 def test_the_scale_of_the_rows_does_not_move_the_lift():

@@ -74,23 +74,29 @@ def test_smoothed_quantile_is_the_sample_quantile_for_a_small_bandwidth():
 
 
 def test_quantile_weights_are_its_derivative_by_finite_differences():
-    """dq/dw_s of the smoothed quantile against central differences of q itself (tolerance
-    1e-6 relative: brentq solves q to 1e-9 h, the step is 1e-3 h); the robots left out
-    of the band carry no weight that would show in a sum of 1 (1e-12)."""
+    """dq/dw_s of the smoothed quantile against central differences of q itself, step 1e-3 h:
+    brentq stops within xtol = 1e-9 h, so the quotient is good to 1e-6 absolute, 2.2e-5 of
+    the smallest weight compared (0.045; measured error 1.4e-7); hence rel 3e-5.  At a clamp
+    (the level below every carried sample) q is a bound, not a quantile: no weights."""
     from robecolo_nlp.topology.targets import quantile_weights
 
     w = np.random.default_rng(11).normal(1.0, 0.05, 4000)
     h, level = 0.002, 0.97 * w.size   # the shipped bandwidth_fraction
     q = smoothed_quantile(w, level, h)
-    near, weight = quantile_weights(w, q, h)
-    assert weight.sum() == pytest.approx(1.0, abs=1e-12) and near.size < w.size / 4
+    near, weight = quantile_weights(w, q, h, level)
+    # the band leaves most robots out (their weights are below exp(-72))
+    assert near.size < w.size / 4 and weight.sum() == pytest.approx(1.0, abs=1e-12)
     step = 1e-3 * h
     for s in near[np.argsort(-weight)[:5]]:
         up, down = w.copy(), w.copy()
         up[s] += step
         down[s] -= step
         fd = (smoothed_quantile(up, level, h) - smoothed_quantile(down, level, h)) / (2 * step)
-        assert weight[near == s][0] == pytest.approx(fd, rel=1e-6)
+        assert weight[near == s][0] == pytest.approx(fd, rel=3e-5)
+    top = np.sort(w)[-100:]                     # carried: the 100 largest, 3 900 below
+    q_top = smoothed_quantile(top, 0.9 * w.size, h, below=w.size - 100)   # level 3 600
+    assert q_top == top.min() - 10 * h
+    assert quantile_weights(top, q_top, h, 0.9 * w.size, below=w.size - 100)[0].size == 0
 
 
 def test_probability_constraint_gradient_against_finite_differences(setting):
