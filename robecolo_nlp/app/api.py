@@ -142,13 +142,7 @@ def sweep(spec, lengths, k_values=None, solver=DEFAULT_TOPOLOGY_SOLVER, element_
     if k_values is not None and p_fail_values is not None:
         raise SpecError("sweep: give k_values or p_fail_values, not both")
     problem = TopologyInputs.of(spec)
-    if p_fail_values is not None:
-        targets = [problem.target(p, "probability")
-                   for p in sorted(p_fail_values, reverse=True)]
-    elif k_values is not None:
-        targets = [KTarget(k) for k in k_values]
-    else:   # the spec's: its k values, or its failure probabilities (reliability.target)
-        targets = problem.targets()
+    targets = problem.targets(k_values, p_fail_values)
     tl = _lengths(spec, lengths)
     cfg = solver_config(solver)
     run, made_here = _runner(runner)

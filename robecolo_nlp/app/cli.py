@@ -180,7 +180,7 @@ def cmd_solve_topology(args):
     from ..solvers.config import load_solver_config
     from ..topology.inputs import TopologyInputs, with_element_size
     from ..topology.sweep import solve_k_values
-    from ..topology.targets import KTarget, in_plane_max_ud, target_tag, target_text
+    from ..topology.targets import in_plane_max_ud, target_tag, target_text
     from .inputs import topology_lengths
     from .plots import link_shapes
 
@@ -192,7 +192,7 @@ def cmd_solve_topology(args):
         p_values = sorted(validate.p_fail_values(args.p_fail), reverse=True)
         k_values = None
     else:
-        k_values = validate.k_values(args.k if args.k is not None else "3")
+        k_values, p_values = validate.k_values(args.k if args.k is not None else "3"), None
     h = None if args.element_size is None else validate.element_size(args.element_size)
     if Path(args.out).suffix.lower() == ".npz":
         raise SpecError(f"--out: {args.out} ends in .npz, where the densities go (beside the "
@@ -212,8 +212,7 @@ def cmd_solve_topology(args):
         spec = with_element_size(spec, h)
     validate.check_loads(spec)
     problem = TopologyInputs.of(spec)      # what the topology solve reads of the spec
-    targets = [KTarget(k) for k in k_values] if k_values is not None else \
-        [problem.target(p, "probability") for p in p_values]
+    targets = problem.targets(k_values, p_values)
     k_values = targets
     cfg = load_solver_config(args.solver)
     cfg.check_problem("topology")

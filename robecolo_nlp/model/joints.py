@@ -213,9 +213,6 @@ class JointStiffness:
         _, c_a, _, c_b = self.compliances
         return (float(l1), c_a, c_b, c_b)
 
-    def is_rigid(self):
-        return all(c == 0.0 for c in self.compliances)
-
 
 def tilt_at_c(c, rx, ry):
     """The six entries (``model.vertical.ENTRIES``) at C of a tilt spring of compliance ``c``

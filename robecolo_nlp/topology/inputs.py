@@ -99,13 +99,18 @@ class TopologyInputs:
         return make_target(kind or self.reliability.target, value, self.topology.probability,
                            self.material)
 
-    def targets(self):
-        """The targets of a sweep: the k values, or the failure probabilities from the
-        loosest to the tightest (each warm-started from the previous design)."""
-        if self.reliability.target == "k":
-            return [KTarget(k) for k in self.reliability.k_values]
-        return [self.target(p, "probability")
-                for p in sorted(self.reliability.p_fail_values, reverse=True)]
+    def targets(self, k_values=None, p_fail_values=None):
+        """The targets of a sweep: ``k_values``, or ``p_fail_values`` from the loosest to
+        the tightest (each warm-started from the previous design); neither given: the
+        spec's, as ``reliability.target`` says."""
+        if k_values is None and p_fail_values is None:
+            if self.reliability.target == "k":
+                k_values = self.reliability.k_values
+            else:
+                p_fail_values = self.reliability.p_fail_values
+        if p_fail_values is None:
+            return [KTarget(k) for k in k_values]
+        return [self.target(p, "probability") for p in sorted(p_fail_values, reverse=True)]
 
 
 def _with(source, table, **changes):
